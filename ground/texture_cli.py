@@ -1,7 +1,9 @@
 """`vtt texture-stats`: the texture statistics of real Navcam products beside those of a simulated view.
 
-The simulated image is the scene's rover at its start looking at the real product's PMA elevation,
-through the scene's error sources and downlink compression, so both sides are downlinked images.
+Like for like: for each real product the scene's rover, at its start, looks down at the product's
+site-frame elevation with the sun where the product's label has it relative to the view (its
+SOLAR_AZIMUTH less the view's azimuth, and its SOLAR_ELEVATION), through the scene's error sources and
+downlink compression; both images are measured on the same rows.
 """
 
 from __future__ import annotations
@@ -31,11 +33,12 @@ BANDS = {"psd_slope": 0.5, "contrast_1px": 0.35, "contrast_3px": 0.35, "contrast
 
 @dataclass(frozen=True)
 class Comparison:
-    """One statistic: the real products' values, the rendered one, and whether it is in its band."""
+    """One statistic: the real products' values, the rendered ones (each in its product's view and
+    sun), and whether every rendered value is in the band of the real ones."""
 
     name: str
     real: tuple[float, ...]
-    rendered: float
+    rendered: tuple[float, ...]
     band: float
 
     @property
@@ -50,7 +53,7 @@ class Comparison:
 
     @property
     def within(self) -> bool:
-        return self.lo <= self.rendered <= self.hi
+        return all(self.lo <= v <= self.hi for v in self.rendered)
 
 
 def _flat(stats: Any) -> dict[str, float]:
@@ -78,25 +81,46 @@ def real_stats(data_dir: Path = DEFAULT_DATA_DIR) -> dict[str, dict[str, float]]
     return out
 
 
-def rendered_stats(scene_name: str, *, seed: int = 0, el_deg: float = -25.74) -> dict[str, float]:
-    """Statistics of the scene's downlinked left image at PMA elevation `el_deg` (default: the sol-1869
-    product's rover-frame instrument elevation), lower half (bare ground, away from the horizon)."""
+def rendered_stats(scene_name: str, *, seed: int = 0,
+                   data_dir: Path = DEFAULT_DATA_DIR) -> dict[str, dict[str, float]]:
+    """Statistics of the scene's downlinked left image in each real product's view and sun (see the
+    module docstring), on that product's ground rows."""
+    import dataclasses
+
+    from ground.advisor import sun_az_el_deg
+    from ground.products import read_product
     from tracker.sim.rig import SimRig
-    from tracker.sim.scene import load_scene
+    from tracker.sim.scene import Sun, load_scene
     from tracker.sim.texture_stats import texture_stats
 
-    scene = load_scene(scene_name)
-    rig = SimRig.build(scene, seed)
-    left, _ = rig.render_pair(scene.rover_start, 0.0, float(np.radians(el_deg)), downlink=True)
-    mask = left.truth.object_id >= 0
-    mask[: mask.shape[0] // 2] = False
-    return _flat(texture_stats(left.image, mask))
+    base = load_scene(scene_name)
+    yaw_deg = float(np.degrees(base.rover_start.yaw_rad))
+    out = {}
+    renderer = None
+    for name, (r0, r1) in REAL_GROUND_ROWS.items():
+        product = read_product(data_dir / name)
+        view = product.instrument_az_el_deg.get("site")
+        sun = sun_az_el_deg(product)
+        if view is None or sun is None:
+            raise ProductError(f"{data_dir / name}: the label gives no site-frame view or sun direction")
+        scene = dataclasses.replace(base, sun=Sun(azimuth_deg=(yaw_deg + sun[0] - view[0]) % 360.0,
+                                                  elevation_deg=sun[1]))
+        rig = SimRig.build(scene, seed, renderer=renderer)
+        renderer = rig.renderer
+        renderer.scene = scene
+        left, _ = rig.render_pair(scene.rover_start, 0.0, float(np.radians(view[1])), downlink=True)
+        mask = left.truth.object_id >= 0
+        mask[:r0] = False
+        mask[r1:] = False
+        out[name] = _flat(texture_stats(left.image, mask))
+    return out
 
 
 def compare(scene_name: str, data_dir: Path = DEFAULT_DATA_DIR, *, seed: int = 0) -> list[Comparison]:
     real = real_stats(data_dir)
-    sim = rendered_stats(scene_name, seed=seed)
-    return [Comparison(k, tuple(v[k] for v in real.values()), sim[k], BANDS[k]) for k in BANDS]
+    sim = rendered_stats(scene_name, seed=seed, data_dir=data_dir)
+    return [Comparison(k, tuple(v[k] for v in real.values()), tuple(v[k] for v in sim.values()), BANDS[k])
+            for k in BANDS]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -113,9 +137,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     rows = compare(args.scene, Path(args.data), seed=args.seed)
     doc = {"scene": args.scene, "real_products": list(REAL_GROUND_ROWS),
-           "statistics": [{"name": c.name, "real": list(c.real), "rendered": c.rendered, "band": [c.lo, c.hi],
+           "statistics": [{"name": c.name, "real": list(c.real), "rendered": list(c.rendered), "band": [c.lo, c.hi],
                            "within": c.within} for c in rows]}
-    table = [(c.name, " / ".join(f"{v:.4f}" for v in c.real), f"{c.rendered:.4f}", f"{c.lo:.4f}..{c.hi:.4f}",
+    table = [(c.name, " / ".join(f"{v:.4f}" for v in c.real), " / ".join(f"{v:.4f}" for v in c.rendered), f"{c.lo:.4f}..{c.hi:.4f}",
               "yes" if c.within else "NO") for c in rows]
-    emit(doc, args.json, rows=table, header=["statistic", "real (sol 1869 / 1900)", "rendered", "band", "within"])
+    emit(doc, args.json, rows=table, header=["statistic", "real (sol 1869 / 1900)", "rendered (their views)", "band", "within"])
     return 0

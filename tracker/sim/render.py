@@ -41,6 +41,16 @@ _SHADOW_EPS_M = 1e-3
 EYES = ("LEFT", "RIGHT")
 
 
+# Diffuse skylight on the ground, in units of the direct beam at normal incidence. Appelbaum and Flood
+# (1990, NASA TM-102299, "Solar radiation on Mars"; eq. 16-17 and their net-flux table): at optical depth
+# 0.5 and a high sun the beam is exp(-0.5) = 0.61 of the top of the atmosphere and the global flux on the
+# ground 0.89 of it (f = 0.80 over 1 - albedo 0.1), so the diffuse part is 0.28 of it: 0.46 of the beam,
+# nearly the same from a zenith angle of 0 to 40 deg. MER's Gusev and Meridiani skies stood at 0.3-1.0.
+# (The net-flux value is as recalled from the table; the table itself was not at hand.) The previous
+# 0.12 left shadows three to four times too dark.
+SKY_AMBIENT = 0.46
+
+
 @dataclass(frozen=True)
 class SensorModel:
     """Navcam detector and exposure model (radiance units: sunlit albedo 1 at normal incidence = 1).
@@ -59,7 +69,7 @@ class SensorModel:
     read_noise_e: float = NAVCAM_READ_NOISE_E
     max_dn: int = NAVCAM_MAX_DN
     sky_radiance: float = 0.30
-    ambient: float = 0.12
+    ambient: float = SKY_AMBIENT
     rover_albedo: float = 0.35
     dn_per_radiance_per_ms: float = 100.0
 
@@ -501,8 +511,10 @@ class Renderer:
             pass
         elif np.any(soil):
             s_idx = np.flatnonzero(soil)
+            pebble_log_albedo, pebble_slope = self._textures.pebble(p[s_idx], footprint[s_idx])
             tex[s_idx] = (self._textures.soil(p[s_idx], footprint[s_idx]) * self.scene.soil.texture_contrast
-                          + self._textures.pebble(p[s_idx], footprint[s_idx]))
+                          + pebble_log_albedo)
+            n_s[s_idx] = _bumped_normals(n_s[s_idx], pebble_slope)
         if self.textured and not np.all(soil):
             r_idx = np.flatnonzero(~soil)
             local = p[r_idx] + self._obj_offset[obj[r_idx]]  # each rock its own part of the texture
@@ -558,6 +570,20 @@ class Renderer:
         noisy += s.read_noise_e * rng.standard_normal(dn.shape)
         image = np.clip(np.rint(noisy / s.gain_e_per_dn), 0, s.max_dn).astype(np.uint16)
         return image, float(k)
+
+
+def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
+    """Unit normals (n, 3) of the ground with small relief on it (clasts): the smooth upward normals
+    (n, 3, site frame, +Z down) tilted by the relief's slope (n, 2), d(height up)/d(site x, y).
+
+    The surface is z = z_ground(x, y) - h(x, y), whose upward normal is along
+    (dz_ground/dx - dh/dx, dz_ground/dy - dh/dy, -1).
+    """
+    nz = np.minimum(n_up_site[:, 2:3], -1e-3)
+    n = n_up_site / -nz
+    n[:, 0] -= slope_xy[:, 0]
+    n[:, 1] -= slope_xy[:, 1]
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
 def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:

@@ -21,12 +21,18 @@ _REMAP_WIDTH = 4096
 # 0.6) gave 0.044 and 0.040 at the same view; the metre-scale patches are scaled by the measured ratio
 # (about 0.45), the grain (1-3 px, which matched at 0.029-0.034) is left as it was.
 SOIL_COARSE_WEIGHT = 0.27
-# Pebbles: the real ground shows 0.048-0.050 dark 2-4 px blobs per 1000 px against none on the previous
-# soil; dark ones at 2 % of the 5 x 5 px local means sit at 0.64-0.65 of the median (dark basalt grains on
-# dust): pebbles of 1-3 cm at this density and darkness give the same counts on the simulated view
-PEBBLES_PER_M2 = 120.0
-PEBBLE_LOG_ALBEDO = float(np.log(0.64))
-PEBBLE_RADIUS_M = (0.005, 0.015)
+# Pebbles: small clasts lying on the soil, each a low dome (height/radius PEBBLE_ASPECT) with its own
+# albedo. The renderer shades them through their slopes (bump mapping), so a clast shows a sunlit face
+# and a dark far side as the real ones do, not a flat dark disc. Radii follow a power law
+# (N(>r) ~ r^-PEBBLE_SIZE_EXPONENT, many small ones) between PEBBLE_RADIUS_M. The density and the albedo
+# spread are set from the real Spirit products in data/mer/ (`vtt texture-stats`, each product's view
+# and sun): the salient 2-4 px blob count (0.048-0.050 per 1000 ground px) and the 1-3 px band contrast.
+PEBBLES_PER_M2 = 400.0
+PEBBLE_RADIUS_M = (0.003, 0.02)
+PEBBLE_SIZE_EXPONENT = 2.0
+PEBBLE_ASPECT = 0.6
+PEBBLE_LOG_ALBEDO_SIGMA = 0.35
+_PEBBLE_MAX_SLOPE = 2.0  # tan(63 deg): the dome's rim, where its slope would be unbounded
 _PEBBLE_TEXEL_M = 0.002
 _PEBBLE_SIZE_PX = 2048
 
@@ -48,22 +54,57 @@ def fractal_field(rng: np.random.Generator, size_px: int, exponent: float) -> np
     return field.astype(np.float32)
 
 
-def pebble_field(rng: np.random.Generator, per_m2: float) -> MipTexture:
-    """A periodic map (4.1 m square at 2 mm) of log-albedo with dark round pebbles scattered at random."""
-    n = _PEBBLE_SIZE_PX
-    period_m = n * _PEBBLE_TEXEL_M
-    field = np.zeros((n, n), dtype=np.float32)
-    count = int(rng.poisson(per_m2 * period_m * period_m))
-    centres = rng.uniform(0.0, n, size=(count, 2))
-    radii = rng.uniform(*PEBBLE_RADIUS_M, size=count) / _PEBBLE_TEXEL_M
-    for (cx, cy), r in zip(centres, radii, strict=True):
-        x0, x1 = int(cx - r - 1), int(cx + r + 2)
-        y0, y1 = int(cy - r - 1), int(cy + r + 2)
-        ys, xs = np.mgrid[y0:y1, x0:x1]
-        d = np.hypot(xs + 0.5 - cx, ys + 0.5 - cy)
-        disc = np.clip(r + 0.5 - d, 0.0, 1.0).astype(np.float32)  # antialiased edge
-        field[ys % n, xs % n] = np.minimum(field[ys % n, xs % n], PEBBLE_LOG_ALBEDO * disc)
-    return MipTexture.build(field, _PEBBLE_TEXEL_M)
+@dataclass(frozen=True, eq=False)
+class PebbleField:
+    """Clasts on the soil as periodic maps (4.1 m square at 2 mm): log-albedo change and the surface
+    slope (dh/dx, dh/dy of the clast's height above the soil, site x and y), each with its mip pyramid."""
+
+    log_albedo: MipTexture
+    slope_x: MipTexture
+    slope_y: MipTexture
+
+    @staticmethod
+    def generate(rng: np.random.Generator, per_m2: float) -> PebbleField:
+        n = _PEBBLE_SIZE_PX
+        period_m = n * _PEBBLE_TEXEL_M
+        height = np.zeros((n, n), dtype=np.float32)
+        log_albedo = np.zeros((n, n), dtype=np.float32)
+        gx = np.zeros((n, n), dtype=np.float32)
+        gy = np.zeros((n, n), dtype=np.float32)
+        count = int(rng.poisson(per_m2 * period_m * period_m))
+        centres = rng.uniform(0.0, n, size=(count, 2))
+        r0, r1 = PEBBLE_RADIUS_M
+        a = PEBBLE_SIZE_EXPONENT
+        # inverse CDF of the truncated power law N(>r) ~ r^-a on [r0, r1]
+        u = rng.uniform(0.0, 1.0, size=count)
+        radii_m = (r0 ** -a - u * (r0 ** -a - r1 ** -a)) ** (-1.0 / a)
+        albedo = rng.normal(0.0, PEBBLE_LOG_ALBEDO_SIGMA, size=count).astype(np.float32)
+        for (cx, cy), r_m, la in zip(centres, radii_m, albedo, strict=True):
+            r = r_m / _PEBBLE_TEXEL_M
+            x0, x1 = int(cx - r - 1), int(cx + r + 2)
+            y0, y1 = int(cy - r - 1), int(cy + r + 2)
+            ys, xs = np.mgrid[y0:y1, x0:x1]
+            dx = xs + 0.5 - cx
+            dy = ys + 0.5 - cy
+            d2 = dx * dx + dy * dy
+            inside = d2 < r * r
+            h = PEBBLE_ASPECT * np.sqrt(np.maximum(r * r - d2, 0.0))  # texels
+            iy, ix = ys % n, xs % n
+            # a clast lies on top of any smaller one it overlaps: keep the higher surface
+            top = inside & (h > height[iy, ix])
+            if not np.any(top):
+                continue
+            root = np.sqrt(np.maximum(r * r - d2, 1e-6))
+            sx = np.clip(-PEBBLE_ASPECT * dx / root, -_PEBBLE_MAX_SLOPE, _PEBBLE_MAX_SLOPE)
+            sy = np.clip(-PEBBLE_ASPECT * dy / root, -_PEBBLE_MAX_SLOPE, _PEBBLE_MAX_SLOPE)
+            # the texture's rows are site y, its columns site x (see MipTexture.sample)
+            height[iy[top], ix[top]] = h[top]
+            gx[iy[top], ix[top]] = sx[top]
+            gy[iy[top], ix[top]] = sy[top]
+            log_albedo[iy[top], ix[top]] = la
+        return PebbleField(log_albedo=MipTexture.build(log_albedo, _PEBBLE_TEXEL_M),
+                           slope_x=MipTexture.build(gx, _PEBBLE_TEXEL_M),
+                           slope_y=MipTexture.build(gy, _PEBBLE_TEXEL_M))
 
 
 def _remap_points(image: np.ndarray, x_px: np.ndarray, y_px: np.ndarray) -> np.ndarray:
@@ -142,7 +183,7 @@ class SurfaceTextures:
     soil_fine: MipTexture
     soil_coarse: MipTexture
     rock: MipTexture
-    pebbles: MipTexture | None = None
+    pebbles: PebbleField | None = None
 
     @staticmethod
     def generate(seed: int, *, pebbles_per_m2: float = PEBBLES_PER_M2) -> SurfaceTextures:
@@ -157,7 +198,7 @@ class SurfaceTextures:
         return SurfaceTextures(soil_fine=MipTexture.build(soil_fine, 0.002),
                                soil_coarse=MipTexture.build(soil_coarse, 0.04),
                                rock=MipTexture.build(rock, 0.0015),
-                               pebbles=pebble_field(rng, pebbles_per_m2))
+                               pebbles=PebbleField.generate(rng, pebbles_per_m2))
 
     def soil(self, p_site_m: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
         """Soil texture (n,) at site points (n, 3): fine grain plus metre-scale patches."""
@@ -167,11 +208,18 @@ class SurfaceTextures:
         coarse = self.soil_coarse.sample(0.7 * x - 0.71 * y + 13.1, 0.71 * x + 0.7 * y - 7.3, footprint_m)
         return 0.75 * fine + SOIL_COARSE_WEIGHT * coarse
 
-    def pebble(self, p_site_m: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
-        """Log-albedo change (n,) of the pebbles at site points (n, 3): 0 on bare soil, negative on one."""
+    def pebble(self, p_site_m: np.ndarray, footprint_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The clasts at site points (n, 3): log-albedo change (n,) (0 on bare soil) and the slope (n, 2)
+        of the surface they add, d(height up)/d(site x, y)."""
+        n = len(p_site_m)
         if self.pebbles is None:
-            return np.zeros(len(p_site_m), dtype=np.float32)
-        return self.pebbles.sample(p_site_m[:, 0] + 5.3, p_site_m[:, 1] - 2.9, footprint_m)
+            return np.zeros(n, dtype=np.float32), np.zeros((n, 2), dtype=np.float32)
+        u = p_site_m[:, 0] + 5.3
+        v = p_site_m[:, 1] - 2.9
+        la = self.pebbles.log_albedo.sample(u, v, footprint_m)
+        slope = np.stack([self.pebbles.slope_x.sample(u, v, footprint_m),
+                          self.pebbles.slope_y.sample(u, v, footprint_m)], axis=1)
+        return la, slope
 
     def rock_triplanar(self, p_local_m: np.ndarray, n_local: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
         """Rock texture (n,) at points (n, 3) and unit normals (n, 3) in a rock's own rotated axes."""
