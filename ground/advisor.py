@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ground.advisory import Advisory
+from tracker.daylight import level_shadow_brightness_ratio
 from tracker.detector import navcam_noise_dn
 from tracker.errors import TrackingError, VttError
 from tracker.frames import azimuth_elevation, direction_from_azimuth_elevation
@@ -42,7 +43,12 @@ AMBIGUOUS_SECOND_PEAK = 0.90
 #: expected NCC of the template against a fresh image of the same spot (texture against sensor noise)
 #: below which tracking will not hold: the paper's 0.7 loss threshold plus room for warping and light
 LOW_TEXTURE_NCC = 0.85
-#: a template this much darker than the sunlit terrain of the image sits in a shadow
+#: a template darker than a quarter of the way from the brightness of shadowed level ground (skylight
+#: only, `tracker.daylight`, at the image's sun) to the sunlit terrain of the image sits in a shadow: a
+#: limit of 0.49 with a high sun, 0.78 with the sun 11 deg up (shadow_fault: 99 % of shadowed ground
+#: under 0.76, 98 % of sunlit ground over it)
+SHADOW_LIMIT_FRACTION = 0.25
+#: the limit when the image gives no sun: the high-sun value
 SHADOW_BRIGHTNESS_RATIO = 0.55
 #: pixels whose rays point this far below the horizon count as terrain for the sunlit reference
 TERRAIN_BELOW_HORIZON_DEG = 1.0
@@ -247,6 +253,16 @@ def sunlit_reference_dn(left: NavcamProduct, *, step_px: int = 8) -> float | Non
     return float(np.percentile(vals, SUNLIT_PERCENTILE))
 
 
+def shadow_brightness_limit(left: NavcamProduct) -> float:
+    """The brightness ratio (template over the sunlit terrain) below which a pick is in shadow, at the
+    image's own sun (see SHADOW_LIMIT_FRACTION)."""
+    sun = sun_az_el_deg(left)
+    if sun is None:
+        return SHADOW_BRIGHTNESS_RATIO
+    shadow = level_shadow_brightness_ratio(sun[1])
+    return float(shadow + SHADOW_LIMIT_FRACTION * (1.0 - shadow))
+
+
 def check_shadow(d: Designation, left: NavcamProduct, params: VttParams) -> list[Advisory]:
     """The target sits in a shadow now: much darker than the sunlit terrain of the image."""
     img = np.asarray(left.image, dtype=np.float32)
@@ -258,12 +274,13 @@ def check_shadow(d: Designation, left: NavcamProduct, params: VttParams) -> list
     if ref is None or ref <= 0:
         return []
     ratio = float(tpl.mean()) / ref
-    if ratio >= SHADOW_BRIGHTNESS_RATIO:
+    limit = shadow_brightness_limit(left)
+    if ratio >= limit:
         return []
     return [_advisory("IN_SHADOW",
                       f"the target is {100 * (1 - ratio):.0f}% darker than the sunlit terrain of the image "
-                      f"(brightness ratio {ratio:.2f}, limit {SHADOW_BRIGHTNESS_RATIO:.2f}): it is in shadow, which "
-                      f"moves with the sun and breaks the template match", ratio, SHADOW_BRIGHTNESS_RATIO)]
+                      f"(brightness ratio {ratio:.2f}, limit {limit:.2f} at the image's sun): it is in shadow, "
+                      f"which moves with the sun and breaks the template match", ratio, limit)]
 
 
 def check_rover_shadow(d: Designation, left: NavcamProduct, local_solar_time_h: float | None) -> list[Advisory]:

@@ -154,7 +154,9 @@ def test_rock_boundary_fires_near_most_range_steps_and_rarely_on_open_ground(sim
 # ----- IN_SHADOW -------------------------------------------------------------------------------
 def test_pick_in_the_rovers_cast_shadow_fires_in_shadow(sim_shadow) -> None:
     """shadow_fault at 06:45: the rover's body and mast throw a long shadow ahead of it. Picks whose
-    whole template lies in the truth's shadow mask fire; sunlit picks do not."""
+    whole template lies in the truth's shadow mask fire; sunlit picks do not. With the sun 11 deg up
+    the sky lights a shadow to about 0.7 of level sunlit ground (tracker.daylight), so sunlit ground
+    turned from the sun comes close: the rates are asserted, not every pick."""
     L, R = sim_shadow.left, sim_shadow.right
     ids, shadow = sim_shadow.truth.object_id, sim_shadow.truth.in_shadow
     in_shadow = ndimage.binary_erosion(shadow & (ids >= OBJECT_TERRAIN), iterations=12)
@@ -164,22 +166,36 @@ def test_pick_in_the_rovers_cast_shadow_fires_in_shadow(sim_shadow) -> None:
     for name, mask in (("shadow", in_shadow), ("lit", lit)):
         pts = np.argwhere(mask)
         fired = []
-        for y, x in pts[sel.choice(len(pts), 40, replace=False)]:
+        for y, x in pts[sel.choice(len(pts), 60, replace=False)]:
             try:
                 d = designate_stereo(L, R, (float(x), float(y)), advise=False)
             except DesignationError:  # shadowed soil has little texture: stereo may refuse
                 continue
             fired.append(advisor.check_shadow(d, L, advisor.VttParams()))
-            if len(fired) == 15:
+            if len(fired) == 30:
                 break
         results[name] = fired
-    print(f"\nIN_SHADOW: fires on {sum(map(bool, results['shadow']))} of {len(results['shadow'])} shadowed picks, "
-          f"{sum(map(bool, results['lit']))} of {len(results['lit'])} sunlit ones")
-    assert len(results["shadow"]) >= 10 and len(results["lit"]) >= 10
-    assert all(results["shadow"]) and not any(results["lit"])
-    a = results["shadow"][0][0]
+    n_shadow, n_lit = sum(map(bool, results["shadow"])), sum(map(bool, results["lit"]))
+    print(f"\nIN_SHADOW: fires on {n_shadow} of {len(results['shadow'])} shadowed picks, "
+          f"{n_lit} of {len(results['lit'])} sunlit ones")
+    assert len(results["shadow"]) >= 20 and len(results["lit"]) >= 20
+    assert n_shadow >= 0.9 * len(results["shadow"]) and n_lit <= 0.1 * len(results["lit"])
+    a = next(r for r in results["shadow"] if r)[0]
     _check_advisory(a, "IN_SHADOW", "shadow")
-    assert a.limit == advisor.SHADOW_BRIGHTNESS_RATIO and a.value < a.limit
+    limit = advisor.shadow_brightness_limit(L)
+    assert a.limit == limit and a.value < a.limit
+    # a quarter of the way from level ground's shadow (0.71 at 11 deg) to sunlit
+    assert limit == pytest.approx(0.78, abs=0.01)
+
+
+def test_the_shadow_limit_follows_the_sun() -> None:
+    """High sun: shadows are dark and the limit low; low sun: the sky's share grows and it rises."""
+    from tracker.daylight import SKYLIGHT_TO_BEAM, level_shadow_brightness_ratio
+
+    assert level_shadow_brightness_ratio(90.0) == pytest.approx(SKYLIGHT_TO_BEAM / (1 + SKYLIGHT_TO_BEAM))
+    assert level_shadow_brightness_ratio(-5.0) == 1.0
+    ratios = [level_shadow_brightness_ratio(e) for e in (5.0, 20.0, 45.0, 80.0)]
+    assert ratios == sorted(ratios, reverse=True)
 
 
 def test_noon_ground_and_target_are_not_in_shadow(sim_default) -> None:
@@ -294,7 +310,14 @@ def test_periodic_pattern_fires_ambiguous_peak(sim_default) -> None:
     a = _only(left_only, "AMBIGUOUS_PEAK")
     _check_advisory(a, "AMBIGUOUS_PEAK", "matches the template almost as well")
     assert a.limit == advisor.AMBIGUOUS_SECOND_PEAK and a.value > a.limit
-    stereo = designate_stereo(per_l, per_r, px)
+    # with stereo the planner is warned either way: the pattern's periods make the right match ambiguous,
+    # so stereo refuses the pick (the left-right check lands a period away), or it matches and the
+    # advisory fires; it never passes silently
+    try:
+        stereo = designate_stereo(per_l, per_r, px)
+    except DesignationError as err:
+        assert "matches back to a left pixel" in str(err)
+        return
     assert "AMBIGUOUS_PEAK" in _codes(stereo)
     assert "LOW_TEXTURE" not in _codes(stereo)
 

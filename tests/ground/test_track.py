@@ -134,7 +134,10 @@ def _a_picks(sim, move_name: str) -> list[tuple[float, float]]:
     more vertically than across for 1.2 m at 7 m): VTT targets are rocks."""
     picks = [target_pixel(sim.left), *_rock_picks(sim)]
     if move_name in ("rolled", "repointed"):
-        picks += [(560.0, 560.0), (450.0, 600.0), (600.0, 600.0)]
+        ground = [(560.0, 560.0), (450.0, 600.0), (600.0, 600.0), (520.0, 620.0), (640.0, 560.0)]
+        # the ground picks a planner would keep: those the advisor does not warn about (a clast or a
+        # rock edge within 10 px raises ROCK_BOUNDARY)
+        picks += [xy for xy in ground if designate_stereo(sim.left, sim.right, xy).advisories == []][:3]
     return picks
 
 

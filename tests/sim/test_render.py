@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from tracker.daylight import level_shadow_brightness_ratio
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
 from tracker.sim.render import Renderer, benchmark_render, look_at_target
@@ -153,16 +154,20 @@ def test_full_frame_truth_and_subframe_truth_agree(full_pair, default_renderer, 
     np.testing.assert_allclose(truth_left.target_xy_px, left.truth.target_xy_px - [x0, y0])
 
 
-def test_auto_exposure_puts_the_95th_percentile_near_3500_dn(full_pair, default_renderer, default_scene) -> None:
+def test_auto_exposure_puts_the_95th_percentile_of_the_frame_at_the_data_cut(full_pair, default_renderer,
+                                                                             default_scene) -> None:
+    """MER's auto exposure (the real labels: AUTO_EXPOSURE_DATA_CUT 2000, PERCENT 5, PIXEL_FRACTION 1.0):
+    the brightest 5 % of the whole frame, sky included, at 2000 DN; with the sky in view the ground
+    sits below it, as on the real sol-1900 frame (ground median 729 DN)."""
     (left, right), _, _ = full_pair
     for img in (left, right):
+        assert np.percentile(img.image.astype(float), 95.0) == pytest.approx(2000.0, abs=25.0)
         ground = img.image[img.truth.object_id != OBJECT_SKY].astype(float)
-        assert np.percentile(ground, 95.0) == pytest.approx(3500.0, abs=40.0)
+        assert np.median(ground) < 0.8 * 2000.0
     T = default_scene.rover_start
     az, el, sub = _target_subframe(default_renderer, T)
     small, _ = default_renderer.render_pair(T, az, el, subframe=sub)
-    ground = small.image[small.truth.object_id != OBJECT_SKY].astype(float)
-    assert np.percentile(ground, 95.0) == pytest.approx(3500.0, abs=40.0)
+    assert np.percentile(small.image.astype(float), 95.0) == pytest.approx(2000.0, abs=25.0)
 
 
 def test_low_sun_needs_a_longer_exposure(full_pair, shadow_renderer, shadow_scene) -> None:
@@ -266,7 +271,11 @@ def test_rover_shadow_lands_on_the_ground_on_the_anti_sun_side(shadow_renderer, 
         img, _ = shadow_renderer.render_pair(T, az, el, subframe=((511.5, 511.5), (511.5, 511.5), 21))
         results[name] = (bool(truth.in_shadow[2, 2]), float(img.image.mean()) / img.exposure)
     assert results["shadow"][0] and not results["lit"][0]
-    assert results["shadow"][1] < 0.6 * results["lit"][1]  # radiance in the shadow is sky light only
+    # radiance in the shadow is sky light only: about its share of level ground's light at this sun
+    # (0.71 at 11 deg, tracker.daylight), within the ground's own slope and texture
+    expected = level_shadow_brightness_ratio(scene.sun.elevation_deg)
+    assert results["shadow"][1] < (expected + 0.1) * results["lit"][1]
+    assert results["shadow"][1] > 0.4 * results["lit"][1]
 
 
 def test_bad_subframes_are_refused(default_renderer, default_scene) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import trimesh
 
 from tracker.camera import CameraModel
+from tracker.daylight import SKYLIGHT_TO_BEAM
 from tracker.detector import NAVCAM_GAIN_E_PER_DN, NAVCAM_MAX_DN, NAVCAM_READ_NOISE_E
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
@@ -41,34 +42,37 @@ _SHADOW_EPS_M = 1e-3
 EYES = ("LEFT", "RIGHT")
 
 
-# Diffuse skylight on the ground, in units of the direct beam at normal incidence. Appelbaum and Flood
-# (1990, NASA TM-102299, "Solar radiation on Mars"; eq. 16-17 and their net-flux table): at optical depth
-# 0.5 and a high sun the beam is exp(-0.5) = 0.61 of the top of the atmosphere and the global flux on the
-# ground 0.89 of it (f = 0.80 over 1 - albedo 0.1), so the diffuse part is 0.28 of it: 0.46 of the beam,
-# nearly the same from a zenith angle of 0 to 40 deg. MER's Gusev and Meridiani skies stood at 0.3-1.0.
-# (The net-flux value is as recalled from the table; the table itself was not at hand.) The previous
-# 0.12 left shadows three to four times too dark.
-SKY_AMBIENT = 0.46
+# diffuse skylight on the ground (tracker/daylight.py: Appelbaum and Flood 1990)
+SKY_AMBIENT = SKYLIGHT_TO_BEAM
+# The sky's own radiance, in the same units: set so that the sky stands 2.36 times the ground's median, as
+# measured on the real sol-1900 Spirit product in data/mer/ (rows 0-150 of the sky, median 1719 DN,
+# against rows 320-1024 of the ground, 729 DN; sun 60 deg up, 25 deg off the view's azimuth), with the
+# default scene rendered in that view and sun (0.30 gave 1.07). One flat value: the real sky brightens
+# toward the sun and the horizon.
+SKY_RADIANCE = 0.66
 
 
 @dataclass(frozen=True)
 class SensorModel:
     """Navcam detector and exposure model (radiance units: sunlit albedo 1 at normal incidence = 1).
 
-    target_dn, percentile : auto exposure scales the image so that `percentile` of the non-sky pixels
-        lands at `target_dn` (MER's AUTO_EXPOSURE_PERCENT = 5 means the brightest 5 %)
+    target_dn, percentile : auto exposure scales the image so that `percentile` of all its pixels (sky
+        and rover deck included) lands at `target_dn`. Both real Spirit labels in data/mer/ command
+        AUTO_EXPOSURE_DATA_CUT = 2000, AUTO_EXPOSURE_PERCENT = 5 (the brightest 5 %) and
+        AUTO_EXPOSURE_PIXEL_FRACTION = 1.0 (the whole frame); their 95th percentiles came out at 1689
+        and 1822 DN.
     gain_e_per_dn, read_noise_e : shot noise from the electron count, plus read noise
     max_dn : 12-bit ceiling; sky_radiance : flat radiance of sky pixels; ambient : sky light on the ground
     rover_albedo : flat albedo of the rover's own body where the cameras see it
     dn_per_radiance_per_ms : converts the exposure scale into an exposure time for the labels
     """
 
-    target_dn: float = 3500.0
+    target_dn: float = 2000.0
     percentile: float = 95.0
     gain_e_per_dn: float = NAVCAM_GAIN_E_PER_DN
     read_noise_e: float = NAVCAM_READ_NOISE_E
     max_dn: int = NAVCAM_MAX_DN
-    sky_radiance: float = 0.30
+    sky_radiance: float = SKY_RADIANCE
     ambient: float = SKY_AMBIENT
     rover_albedo: float = 0.35
     dn_per_radiance_per_ms: float = 100.0
@@ -139,7 +143,7 @@ class RenderedImage:
     scene_name: str = ""
     scene_seed: int = 0
     local_solar_time_h: float | None = None
-    auto_exposure_dn: float = 3500.0
+    auto_exposure_dn: float = 2000.0
 
     @property
     def is_subframe(self) -> bool:
@@ -560,8 +564,7 @@ class Renderer:
     def _expose(self, radiance: np.ndarray, ids: np.ndarray, image_index: int, eye: int) -> tuple[np.ndarray, float]:
         """Auto exposure, shot + read noise and 12-bit quantisation -> (uint16 image, DN per radiance)."""
         s = self.sensor
-        ground = radiance[ids != OBJECT_SKY]
-        ref = float(np.percentile(ground if ground.size else radiance, s.percentile))
+        ref = float(np.percentile(radiance, s.percentile))
         k = s.target_dn / max(ref, 1e-9)
         dn = radiance.astype(np.float64) * k
         rng = np.random.default_rng([self.scene.seed, 7, int(image_index), eye])

@@ -25,8 +25,8 @@ class TextureStats:
 
     psd_slope : slope of the radially averaged power spectrum, log P against log f, over 1/64 - 1/4
         cycles/px (natural terrain: about -2 to -3)
-    contrast : band contrast at 1, 3, 10, 30 px: std of the difference of Gaussians (s, 2 s) over the
-        mean brightness
+    contrast : band contrast at 1, 3, 10, 30 px: std of the difference of Gaussians (s, 2 s), each taken
+        over the ground pixels only (normalized convolution), over the mean brightness
     bright_dark_ratio : 90th over 10th percentile of the 9 x 9 px local mean (rocks against soil)
     pebbles_per_kpx : dark or bright blobs 2-4 px across (|DoG(1.5, 3)| peaks above 5 noise sigmas)
         per 1000 ground pixels
@@ -43,10 +43,18 @@ class TextureStats:
         return d
 
 
-def _dog(img: np.ndarray, s_px: float) -> np.ndarray:
-    a = cv2.GaussianBlur(img, (0, 0), s_px)
-    b = cv2.GaussianBlur(img, (0, 0), 2.0 * s_px)
-    return a - b
+def _blur_within(img: np.ndarray, weight: np.ndarray, s_px: float) -> np.ndarray:
+    """Gaussian blur of the image over the masked pixels only (normalized convolution): a bright sky
+    or the rover's deck next to the ground does not leak into the ground's band values."""
+    num = cv2.GaussianBlur(img * weight, (0, 0), s_px)
+    den = cv2.GaussianBlur(weight, (0, 0), s_px)
+    return num / np.maximum(den, 1e-6)
+
+
+def _dog(img: np.ndarray, s_px: float, weight: np.ndarray | None = None) -> np.ndarray:
+    if weight is None:
+        weight = np.ones_like(img)
+    return _blur_within(img, weight, s_px) - _blur_within(img, weight, 2.0 * s_px)
 
 
 def psd_slope(img: np.ndarray, mask: np.ndarray) -> float:
@@ -86,12 +94,13 @@ def texture_stats(image: np.ndarray, ground_mask: np.ndarray | None = None) -> T
     if inner.sum() < 10_000:
         raise TrackingError(f"only {int(inner.sum())} ground pixels away from the mask edge (need 10000)")
     mean = float(img[inner].mean())
-    contrast = tuple(float(_dog(img, s)[inner].std() / mean) for s in CONTRAST_SCALES_PX)
-    local = cv2.blur(img, (9, 9))
+    weight = mask.astype(np.float32)
+    contrast = tuple(float(_dog(img, s, weight)[inner].std() / mean) for s in CONTRAST_SCALES_PX)
+    local = cv2.blur(img * weight, (9, 9)) / np.maximum(cv2.blur(weight, (9, 9)), 1e-6)
     p10, p90 = np.percentile(local[inner], [10, 90])
     # pebbles: extrema of a 1.5-3 px DoG standing 5 noise sigmas out (noise from the finest band's MAD)
-    d = _dog(img, 1.5)
-    fine = _dog(img, 0.5)[inner]
+    d = _dog(img, 1.5, weight)
+    fine = _dog(img, 0.5, weight)[inner]
     noise = 1.4826 * float(np.median(np.abs(fine - np.median(fine)))) * 3.0 + 1e-6
     peak = (np.abs(d) >= cv2.dilate(np.abs(d), np.ones((5, 5), np.uint8))) & (np.abs(d) > 5.0 * noise) & inner
     return TextureStats(psd_slope=psd_slope(img, mask), contrast=contrast,

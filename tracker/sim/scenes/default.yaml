@@ -35,7 +35,7 @@ sun:
   solar_longitude_deg: 250.0   # southern summer as on sol 1100: the noon sun is south, behind the rover
 soil:
   albedo: 0.22
-  texture_contrast: 0.12       # soil grain: with the clasts (tracker/sim/texture.py), the real products' 1-3 px contrast and blob count (vtt texture-stats)
+  texture_contrast: 0.13       # soil grain: with the clasts (tracker/sim/texture.py), the real products' 1-3 px contrast and blob count (vtt texture-stats)
 slip:
   along: 0.02
   across: 0.01

@@ -36,7 +36,7 @@ sun:
   solar_longitude_deg: 300.0
 soil:
   albedo: 0.21
-  texture_contrast: 0.12       # soil grain: with the clasts (tracker/sim/texture.py), the real products' 1-3 px contrast and blob count (vtt texture-stats)
+  texture_contrast: 0.13       # soil grain: with the clasts (tracker/sim/texture.py), the real products' 1-3 px contrast and blob count (vtt texture-stats)
 slip:
   along: 0.05
   across: 0.02
