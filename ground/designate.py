@@ -279,6 +279,10 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
     where = f"pixel ({px[0]:g}, {px[1]:g})"
     # float32 once: point_stereo would convert the full frames on every call
     limg, rimg = np.asarray(left.image, dtype=np.float32), np.asarray(right.image, dtype=np.float32)
+    # the pick's own pixels first: sky just above the horizon can match by the terrain under the template
+    # (or fail the left-right check on the horizon's edge); either way the planner is told it is sky
+    el_deg = _site_elevation_deg(left, px)
+    _check_not_sky(limg, px, el_deg, where)
     try:
         st = point_stereo(limg, lc, rimg, rc, (float(px[0]), float(px[1])),
                           template_size_px=params.template_size_px,
@@ -286,7 +290,6 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
                           disparity_min_px=0.0, disparity_max_px=d_max)
     except TrackingError as err:
         raise DesignationError(f"no stereo match for {where}: {err}") from err
-    el_deg = _site_elevation_deg(left, px)
     if st.score < params.stereo_min:
         if el_deg > 0.0:
             what = f"looks at the sky (the ray points {el_deg:.1f} deg above the horizon)"
@@ -311,7 +314,6 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
             f"{where} has no reliable stereo match: its right match ({st.right_xy[0]:.1f}, {st.right_xy[1]:.1f}) "
             f"matches back to a left pixel {lr_px:.1f} px away (allowed {LEFT_RIGHT_TOLERANCE_PX} px); the true "
             f"match is probably outside the right image or hidden from the right camera")
-    _check_not_sky(limg, px, el_deg, where)
     p_rover = np.asarray(st.p_m, dtype=float)
     if (p_rover - lc.C) @ lc.A <= 0:
         raise DesignationError(f"stereo for {where} triangulates behind the camera")

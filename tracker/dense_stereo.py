@@ -207,11 +207,20 @@ def pixel_map(source: CameraModel, target: CameraModel, *, step_px: int = MAP_ST
     return out[0], out[1]
 
 
+#: texture above this many noise sigmas (local std over 5 px) counts for the matching scale's stretch (a
+#: compressed flat sky reaches 1.4 times its own Immerkaer noise estimate: ICER smooths the noise it measures)
+_STRETCH_TEXTURE_TO_NOISE = 2.0
+
+
 def to_matching_scale(image: np.ndarray) -> np.ndarray:
-    """(h, w) uint8 for SGBM: each image stretched over its own 0.5..99.5 percentiles, so two eyes with
-    their own auto exposure meet on one scale."""
+    """(h, w) uint8 for SGBM: each image stretched over the 0.5..99.5 percentiles of its textured pixels,
+    so two eyes with their own auto exposure meet on one scale. A flat bright sky (on Mars 2-3 times the
+    ground) is left out of the stretch and saturates, instead of taking the top of the range from the
+    ground's texture."""
     img = np.asarray(image, dtype=np.float32)
-    lo, hi = np.percentile(img, (0.5, 99.5))
+    textured = local_std(img, 5) >= _STRETCH_TEXTURE_TO_NOISE * noise_sigma_map(img)
+    pool = img[textured] if np.count_nonzero(textured) >= 0.01 * img.size else img
+    lo, hi = np.percentile(pool, (0.5, 99.5))
     scale = 255.0 / max(float(hi - lo), 1e-6)
     return np.clip((img - lo) * scale, 0, 255).astype(np.uint8)
 
@@ -228,6 +237,35 @@ def noise_sigma(image: np.ndarray, mask: np.ndarray | None = None) -> float:
         return 0.0
     # a robust mean: the median of |N(0, 36 s^2)| is 0.6745 * 6 s
     return float(np.median(r)) / (0.6745 * 6.0)
+
+
+def noise_sigma_map(image: np.ndarray, mask: np.ndarray | None = None, *, size_px: int = 5,
+                    levels: int = 12) -> np.ndarray:
+    """(h, w) float32 noise sigma of each pixel at its own brightness: shot noise grows with the signal,
+    so a bright sky is noisier than the ground. The Immerkaer estimate (`noise_sigma`) taken over the
+    pixels of each of `levels` brightness bands (the local mean over size x size, equal-count bands),
+    then interpolated by each pixel's local mean."""
+    f = np.asarray(image, dtype=np.float32)
+    mean = cv2.blur(f, (size_px, size_px))
+    k = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
+    r = np.abs(cv2.filter2D(f, -1, k, borderType=cv2.BORDER_REPLICATE))
+    m = np.ones(f.shape, bool) if mask is None else cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    if not np.any(m):
+        return np.zeros(f.shape, np.float32)
+    edges = np.unique(np.percentile(mean[m], np.linspace(0.0, 100.0, levels + 1)))
+    if len(edges) < 3:
+        return np.full(f.shape, noise_sigma(f, mask), np.float32)
+    band = np.clip(np.digitize(mean[m], edges[1:-1]), 0, len(edges) - 2)
+    rm = r[m]
+    centres, sigmas = [], []
+    for b in range(len(edges) - 1):
+        sel = band == b
+        if np.count_nonzero(sel) >= 100:
+            centres.append(float(np.median(mean[m][sel])))
+            sigmas.append(float(np.median(rm[sel])) / (0.6745 * 6.0))
+    if not centres:
+        return np.full(f.shape, noise_sigma(f, mask), np.float32)
+    return np.interp(mean, centres, sigmas).astype(np.float32)
 
 
 def local_std(image: np.ndarray, size_px: int) -> np.ndarray:
@@ -308,8 +346,18 @@ def dense_stereo(left_image: np.ndarray, right_image: np.ndarray, left_camera: C
     # ----- 2. match: SGBM, then missing where the left image has no texture above its noise
     disp = match_rectified(imgs[0], imgs[1], p)
     sigma_n = noise_sigma(imgs[0], covered[0])
-    textured = local_std(imgs[0], p.block_size_px) >= p.texture_to_noise * sigma_n
-    ok = np.isfinite(disp) & covered[0] & textured & (np.nan_to_num(disp) >= p.min_disparity_px)
+    # texture against the noise at each pixel's own brightness (a bright sky's shot noise is not texture),
+    # never below the image's overall noise (a saturated sky measures none)
+    noise_at = np.maximum(noise_sigma_map(imgs[0], covered[0], size_px=p.block_size_px), sigma_n)
+    textured = local_std(imgs[0], p.block_size_px) >= p.texture_to_noise * noise_at
+    # SGBM fattens a strong edge into the flat region beside it (the bright sky over the horizon): a
+    # pixel within one window of a wide textureless area (one that survives an opening by two windows,
+    # so single noise-flat pixels on the ground do not count) is missing too
+    wide = 2 * p.block_size_px + 1
+    flat = cv2.morphologyEx((~textured).astype(np.uint8), cv2.MORPH_OPEN, np.ones((wide, wide), np.uint8))
+    near_flat = cv2.dilate(flat, np.ones((wide, wide), np.uint8)) > 0
+    ok = (np.isfinite(disp) & covered[0] & textured & ~near_flat
+          & (np.nan_to_num(disp) >= p.min_disparity_px))
     # the matched right pixel must lie on the right image (x - d inside its covered area)
     ys, xs = np.nonzero(ok)
     xr = np.rint(xs - disp[ys, xs]).astype(np.int64)

@@ -2,15 +2,21 @@
 odometry, Autonav's stereo map), from a profile of one run. A benchmark: it prints, it checks nothing.
 
     python -m sequencer.evaluation.stages_cli sequences/sol1194_visodom_autonav.yaml [--seed N]
+    python -m sequencer.evaluation.stages_cli sequences/sol1100_approach.yaml --visodom
+
+--visodom runs the sequence's blind drives with visual odometry from the images (MOB_VISODOM_ENABLE
+before the first drive, drive_mode VISODOM), the issue-12 speed figure for sol 1100.
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import pstats
 import time
 from collections.abc import Sequence
+from typing import Any
 
 # (label, module file suffix, function name): cumulative CPU time of each, summed over its calls
 STAGES: tuple[tuple[str, str, str], ...] = (
@@ -25,14 +31,38 @@ STAGES: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def stage_seconds(path: str, seed: int = 0) -> tuple[dict[str, float], float, str]:
-    """({stage: CPU s}, total CPU s, status) of one dry-run of a sequence file."""
-    from sequencer.dryrun import load_and_run
+def with_visual_odometry(seq: Any) -> Any:
+    """The sequence with its blind VTT drives turned into VISODOM drives, visual odometry switched on
+    before the first of them (a copy; validated again by the caller)."""
+    from sequencer.sequence import Command
 
+    commands = []
+    enabled = any(c.mnemonic == "MOB_VISODOM_ENABLE" for c in seq.commands)
+    for c in seq.commands:
+        if c.mnemonic == "MOB_GOTO_VTT" and c.args.get("drive_mode", "BLIND") == "BLIND":
+            if not enabled:
+                commands.append(Command("MOB_VISODOM_ENABLE", {"on": True}))
+                enabled = True
+            c = dataclasses.replace(c, args={**c.args, "drive_mode": "VISODOM"})
+        commands.append(c)
+    return dataclasses.replace(seq, commands=commands)
+
+
+def stage_seconds(path: str, seed: int = 0, *, visodom: bool = False) -> tuple[dict[str, float], float, str]:
+    """({stage: CPU s}, total CPU s, status) of one dry-run of a sequence file."""
+    from sequencer.dictionary import load_dictionary
+    from sequencer.dryrun import run_sequence
+    from sequencer.validate import load_valid, require_valid
+
+    dictionary = load_dictionary()
+    seq = load_valid(path, dictionary)
+    if visodom:
+        seq = with_visual_odometry(seq)
+        require_valid(seq, dictionary)
     profile = cProfile.Profile(time.process_time)
     t0 = time.process_time()
     profile.enable()
-    result = load_and_run(path, seed=seed)
+    result = run_sequence(seq, seed=seed, dictionary=dictionary)
     profile.disable()
     total = time.process_time() - t0
     stats = pstats.Stats(profile).stats  # type: ignore[attr-defined]
@@ -47,9 +77,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sequencer.evaluation.stages_cli", description=__doc__)
     parser.add_argument("sequence", help="a sequence file")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--visodom", action="store_true", help="blind drives with visual odometry from images")
     args = parser.parse_args(argv)
-    stages, total, status = stage_seconds(args.sequence, args.seed)
-    print(f"{args.sequence} (seed {args.seed}): {status}, {total:.1f} s CPU in the run (profiled)")
+    t0 = time.perf_counter()
+    stages, total, status = stage_seconds(args.sequence, args.seed, visodom=args.visodom)
+    wall = time.perf_counter() - t0
+    vo = " with image visual odometry" if args.visodom else ""
+    print(f"{args.sequence}{vo} (seed {args.seed}): {status}, {total:.1f} s CPU in the run, {wall:.1f} s wall "
+          "(profiled: a plain run is faster)")
     for label, seconds in stages.items():
         print(f"  {label:40s} {seconds:6.1f} s")
     return 0

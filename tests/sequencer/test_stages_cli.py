@@ -1,0 +1,27 @@
+"""The dry-run stage benchmark's --visodom variant: the shipped sol-1100 approach with its blind drive
+turned into a visual-odometry drive, still a valid sequence."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from sequencer.dictionary import load_dictionary
+from sequencer.evaluation.stages_cli import with_visual_odometry
+from sequencer.validate import load_valid, require_valid
+
+SOL1100 = Path(__file__).resolve().parents[2] / "sequences" / "sol1100_approach.yaml"
+
+
+def test_blind_drives_become_visodom_drives_with_visual_odometry_switched_on_first() -> None:
+    dictionary = load_dictionary()
+    seq = load_valid(SOL1100, dictionary)
+    vo = with_visual_odometry(seq)
+    names = [c.mnemonic for c in vo.commands]
+    drives = [c for c in vo.commands if c.mnemonic == "MOB_GOTO_VTT"]
+    assert drives and all(c.args["drive_mode"] == "VISODOM" for c in drives)
+    assert names.count("MOB_VISODOM_ENABLE") == 1
+    assert names.index("MOB_VISODOM_ENABLE") < names.index("MOB_GOTO_VTT")
+    assert len(vo.commands) == len(seq.commands) + 1
+    # the original is untouched, and the variant validates
+    assert all(c.args.get("drive_mode", "BLIND") == "BLIND" for c in seq.commands if c.mnemonic == "MOB_GOTO_VTT")
+    require_valid(vo, dictionary)
