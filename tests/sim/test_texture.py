@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tracker.sim.render import _bumped_normals
-from tracker.sim.texture import PEBBLE_RADIUS_M, PebbleField, _PEBBLE_TEXEL_M
+from tracker.sim.texture import _PEBBLE_TEXEL_M, PEBBLE_RADIUS_M, PebbleField
 
 UP = np.array([0.0, 0.0, -1.0])  # site frame, +Z down
 
