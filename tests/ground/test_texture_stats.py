@@ -40,12 +40,11 @@ def _rows() -> dict[str, Comparison]:
     return {c.name: c for c in compare("default")}
 
 
-HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "pebbles_per_kpx")
-# measured shortfalls (issue 12), each product's view and sun rendered like for like: the rendered view
-# keeps too much contrast at 10-30 px (the rocks: without them it is inside the band; 0.036-0.038 and
-# 0.022-0.035 against 0.021-0.025 and 0.015-0.020) and too little metre-scale brightness spread
-# (bright/dark 1.20-1.24 against 1.50)
-SHORT = ("contrast_10px", "contrast_30px", "bright_dark_ratio")
+HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "bright_dark_ratio", "pebbles_per_kpx")
+# measured shortfall (issue 12), each product's view and sun rendered like for like: the rendered views
+# keep too much contrast at 10-30 px (0.038-0.039 and 0.029-0.037 against 0.021-0.025 and 0.015-0.018);
+# the rocks carry it (the scene without rocks is inside both bands)
+SHORT = ("contrast_10px", "contrast_30px")
 
 
 @pytest.mark.slow

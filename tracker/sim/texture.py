@@ -16,11 +16,15 @@ import scipy.fft
 
 _REMAP_WIDTH = 4096
 
-# Measured on the real Spirit Navcam products in data/mer/ with `vtt texture-stats` (ground rows of both):
-# band contrast at 10 and 30 px was 0.021-0.025 and 0.015-0.020 where the previous soil (coarse weight
-# 0.6) gave 0.044 and 0.040 at the same view; the metre-scale patches are scaled by the measured ratio
-# (about 0.45), the grain (1-3 px, which matched at 0.029-0.034) is left as it was.
-SOIL_COARSE_WEIGHT = 0.27
+# The soil's metre-scale patches (drift, dust, darker sand): on the real Spirit products in data/mer/
+# (`vtt texture-stats`, each product's view and sun) the 9 x 9 px brightness spreads by 1.50 (90th over
+# 10th percentile) while the band contrast at 10-30 px stays low (0.015-0.025), so the spread sits at
+# larger scales: the patches keep wavelengths over SOIL_PATCH_MIN_WAVELENGTH_M only, at the weight that
+# brings the rendered ratio into the real band (1.33 on both views; with the old full-band field the
+# ratio stayed at 1.21-1.26 and the 10-30 px contrast rose with it).
+SOIL_COARSE_WEIGHT = 0.8
+SOIL_PATCH_MIN_WAVELENGTH_M = 2.0
+_SOIL_COARSE_TEXEL_M = 0.04
 # Pebbles: small clasts lying on the soil, each a low dome (height/radius PEBBLE_ASPECT) with its own
 # albedo. The renderer shades them through their slopes (bump mapping), so a clast shows a sunlit face
 # and a dark far side as the real ones do, not a flat dark disc. Radii follow a power law
@@ -52,6 +56,18 @@ def fractal_field(rng: np.random.Generator, size_px: int, exponent: float) -> np
     field -= field.mean()
     field /= field.std()
     return field.astype(np.float32)
+
+
+def low_passed(field: np.ndarray, min_wavelength_px: float) -> np.ndarray:
+    """The periodic field (n, n) with its wavelengths under `min_wavelength_px` taken out (a Gaussian
+    roll-off exp(-(f lambda)^2)), back to zero mean and unit std."""
+    n = field.shape[0]
+    f = np.hypot(np.fft.fftfreq(n)[:, None], np.fft.rfftfreq(n)[None, :])
+    spec = scipy.fft.rfft2(field, workers=-1) * np.exp(-((f * min_wavelength_px) ** 2)).astype(np.float32)
+    out = scipy.fft.irfft2(spec, s=field.shape, workers=-1)
+    out -= out.mean()
+    out /= out.std()
+    return out.astype(np.float32)
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,14 +205,14 @@ class SurfaceTextures:
     def generate(seed: int, *, pebbles_per_m2: float = PEBBLES_PER_M2) -> SurfaceTextures:
         rng = np.random.default_rng([seed, 3])
         soil_fine = fractal_field(rng, 2048, 1.7)
-        soil_coarse = fractal_field(rng, 512, 2.2)
+        soil_coarse = low_passed(fractal_field(rng, 512, 2.2), SOIL_PATCH_MIN_WAVELENGTH_M / _SOIL_COARSE_TEXEL_M)
         rock = fractal_field(rng, 1024, 1.5)
         # pits and veins on rock: thresholded second field adds sharp dark marks
         marks = fractal_field(rng, 1024, 2.0)
         rock = rock - 1.2 * np.maximum(marks - 1.3, 0.0)
         rock = ((rock - rock.mean()) / rock.std()).astype(np.float32)
         return SurfaceTextures(soil_fine=MipTexture.build(soil_fine, 0.002),
-                               soil_coarse=MipTexture.build(soil_coarse, 0.04),
+                               soil_coarse=MipTexture.build(soil_coarse, _SOIL_COARSE_TEXEL_M),
                                rock=MipTexture.build(rock, 0.0015),
                                pebbles=PebbleField.generate(rng, pebbles_per_m2))
 
