@@ -63,6 +63,11 @@ class DenseStereoParams:
         neighbours only when they are all valid and agree within this (no mixing across depth edges)
     disparity_sigma3_px : the disparity error at 3 sigma for range_sigma3_m: 1.41 px, matching and
         calibration (`tracker.stereo.DISPARITY_SIGMA3_PX`)
+    eight_paths : True [mode MODE_HH], the full 8-path aggregation; False, OpenCV's single-pass 5-path
+        MODE_SGBM. Measured against the truth, each where it is used: on full 1024 px frames the 5 paths
+        bias disparities by -0.21 px and the 8 by +0.03 px (`tests/ground/bench_sgbm_modes.py`); on
+        Autonav's 256 px wedges the 8 paths put flat ground 1.8 cm high (RMS 2.1 cm) and the 5 paths
+        0.5 cm (RMS 1.0 cm) (`tests/sim/test_autonav_stereo.py`)
     """
 
     num_disparities: int = 128
@@ -75,6 +80,7 @@ class DenseStereoParams:
     min_disparity_px: float = 0.5
     max_interp_spread_px: float = 1.0
     disparity_sigma3_px: float = DISPARITY_SIGMA3_PX
+    eight_paths: bool = True
 
     def __post_init__(self) -> None:
         if self.num_disparities < 16 or self.num_disparities % 16:
@@ -279,17 +285,19 @@ def local_std(image: np.ndarray, size_px: int) -> np.ndarray:
 def sgbm_matcher(params: DenseStereoParams) -> cv2.StereoSGBM:
     """The OpenCV StereoSGBM configured from `params` (P1, P2 as OpenCV's documented 8, 32 x block^2).
 
-    The full 8-path mode (MODE_HH), not OpenCV's default single-pass 5-path one: on the simulated
-    ground, whose disparity grows down the image, the 5 paths (none from below) pull every disparity
-    toward the rows above, by -0.21 px on average, a 0.9 % range bias at 10 m; the 8 paths measured
-    +0.03 px with a smaller spread (0.135 against 0.169 px), at about twice the matching time.
+    Full frames use the 8-path mode (MODE_HH), not OpenCV's default single-pass 5-path one: on the
+    simulated ground, whose disparity grows down the image, the 5 paths (none from below) pull every
+    disparity toward the rows above, by -0.21 px on average, a 0.9 % range bias at 10 m; the 8 paths
+    measured +0.03 px with a smaller spread (0.135 against 0.169 px), at about twice the matching time.
+    Small subsampled images go the other way (see `DenseStereoParams.eight_paths`).
     """
     bs = int(params.block_size_px)
     return cv2.StereoSGBM.create(
         minDisparity=0, numDisparities=int(params.num_disparities), blockSize=bs,
         P1=8 * bs * bs, P2=32 * bs * bs, disp12MaxDiff=int(params.lr_max_diff_px),
         uniquenessRatio=int(params.uniqueness_ratio_pct), speckleWindowSize=int(params.speckle_window_px),
-        speckleRange=int(params.speckle_range_px), mode=cv2.StereoSGBM_MODE_HH)
+        speckleRange=int(params.speckle_range_px),
+        mode=cv2.StereoSGBM_MODE_HH if params.eight_paths else cv2.StereoSGBM_MODE_SGBM)
 
 
 def match_rectified(rect_left_u8: np.ndarray, rect_right_u8: np.ndarray, params: DenseStereoParams) -> np.ndarray:

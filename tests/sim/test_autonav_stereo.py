@@ -68,8 +68,13 @@ def test_flat_ground_is_mapped_to_centimetres_from_stereo(rock_world) -> None:
     known = np.isfinite(hmap.z_m)
     off_rock = known & (np.hypot(uu - ROCK_UV_M[0], vv - ROCK_UV_M[1]) > 0.5)
     err = (hmap.z_m - truth)[off_rock]
+    print(f"\nflat ground from the wedges' stereo: {off_rock.sum()} cells, median {100 * np.median(err):+.2f} cm "
+          f"(site +Z down), RMS {100 * np.sqrt(np.mean(err ** 2)):.2f} cm")
     assert off_rock.sum() > 500
     assert np.percentile(np.abs(err), 95) < 0.05  # a few cm
+    # no bias to speak of: measured -0.47 cm with the 5-path SGBM these wedges use, -1.79 cm with the
+    # 8 paths full frames use (DenseStereoParams.eight_paths)
+    assert abs(np.median(err)) < 0.01
     assert np.sqrt(np.mean(err ** 2)) > 0.002  # from images: never the truth itself
     # stereo's error grows with range (R^2 / (f B)); the old truth + 1 cm noise had none of that
     rng = np.hypot(uu, vv)[off_rock]

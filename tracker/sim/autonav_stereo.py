@@ -37,7 +37,9 @@ class StereoMapParams:
         ground disparity is left out: its partner is off the right image, and SGBM matches it to a wrong,
         smaller disparity (measured on a 256 px wedge of a flat scene: 245 of the 267 points in columns
         0-16 and a blob at columns 23-30 were 8-50 cm below the true surface, 67 of 58,000 elsewhere)
-    stereo : the dense stereo tolerances; 64 disparities reach down to f B / 64 = 0.95 m at 256 px
+    stereo : the dense stereo tolerances; 64 disparities reach down to f B / 64 = 0.95 m at 256 px,
+        with OpenCV's 5-path aggregation: on these small wedges it maps flat ground 0.5 cm high where
+        the 8 paths full frames use put it 1.8 cm high (`DenseStereoParams.eight_paths`)
     """
 
     downsample: int = 4
@@ -45,7 +47,8 @@ class StereoMapParams:
     el_deg: float = -35.0
     max_range_m: float = 6.0
     border_margin: float = 1.25
-    stereo: DenseStereoParams = field(default_factory=lambda: DenseStereoParams(num_disparities=64))
+    stereo: DenseStereoParams = field(default_factory=lambda: DenseStereoParams(num_disparities=64,
+                                                                                   eight_paths=False))
 
 
 @dataclass
