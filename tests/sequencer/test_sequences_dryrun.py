@@ -163,9 +163,11 @@ def test_a_false_match_on_the_lookalike_is_caught_by_distance_or_position(seed: 
     first = lost[0]
     assert first.ncc_score >= 0.7 and first.stereo_score >= 0.7
     assert first.p_site_m is not None and np.linalg.norm(first.p_site_m - twin_site_m) < 0.1  # on the twin
+    # the false match itself is caught by distance or position; a retry may find neither rock (the
+    # target still in shadow) and be lost by any of the paper's criteria
+    assert {x.value for x in first.loss_reasons} & {"DISTANCE_ERROR", "POSITION_CHANGE"}, first.message
     for u in lost:
-        reasons = {x.value for x in u.loss_reasons}
-        assert reasons & {"DISTANCE_ERROR", "POSITION_CHANGE"} and reasons <= PAPER_CRITERIA, u.message
+        assert {x.value for x in u.loss_reasons} <= PAPER_CRITERIA, u.message
     k = next(i for i, u in enumerate(r.updates) if u.lost)
     assert r.updates[-1].status.value == "FAILURE" and not any(u.lost for u in r.updates[:k])  # no false loss before
 
