@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tracker.sim.render import _bumped_normals
-from tracker.sim.texture import _PEBBLE_TEXEL_M, PEBBLE_RADIUS_M, PebbleField
+from tracker.sim.texture import _PEBBLE_TEXEL_M, PEBBLE_RADIUS_M, MipTexture, PebbleField
 
 UP = np.array([0.0, 0.0, -1.0])  # site frame, +Z down
 
@@ -31,9 +31,7 @@ def test_a_sloping_ground_adds_the_clast_slope_to_its_own() -> None:
 
 def test_clasts_are_domes_whose_slopes_face_outward_and_whose_albedo_varies() -> None:
     field = PebbleField.generate(np.random.default_rng(5), per_m2=400.0)
-    gx = field.slope_x.levels[0]
-    gy = field.slope_y.levels[0]
-    la = field.log_albedo.levels[0]
+    la, gx, gy = (field.channel(k) for k in range(3))
     covered = (gx != 0) | (gy != 0)
     # the cover is a few percent of the ground, not all of it
     assert 0.005 < covered.mean() < 0.3
@@ -52,6 +50,19 @@ def test_the_mip_levels_average_the_slopes_away_with_distance() -> None:
     field = PebbleField.generate(np.random.default_rng(6), per_m2=400.0)
     u = np.random.default_rng(7).uniform(0, 4, 2000)
     v = np.random.default_rng(8).uniform(0, 4, 2000)
-    near = field.slope_x.sample(u, v, np.full(2000, 0.002, np.float32))
-    far = field.slope_x.sample(u, v, np.full(2000, 0.05, np.float32))
-    assert np.std(far) < 0.3 * np.std(near)
+    near = field.maps.sample(u, v, np.full(2000, 0.002, np.float32))
+    far = field.maps.sample(u, v, np.full(2000, 0.05, np.float32))
+    assert near.shape == (2000, 3)
+    assert np.std(far[:, 1]) < 0.3 * np.std(near[:, 1])
+    # the channels sampled together agree with each sampled alone
+    one = MipTexture.build(np.ascontiguousarray(field.channel(1)), field.maps.texel_m)
+    assert one.sample(u, v, np.full(2000, 0.01, np.float32)) == pytest.approx(
+        field.maps.sample(u, v, np.full(2000, 0.01, np.float32))[:, 1], abs=1e-5)
+
+
+def test_far_coordinates_wrap_into_the_period() -> None:
+    tex = MipTexture.build(np.random.default_rng(3).standard_normal((64, 64)).astype(np.float32), 0.01)
+    u = np.array([0.123, 0.123 + 0.64 * 5000])
+    v = np.array([0.301, 0.301 - 0.64 * 3000])
+    a, b = tex.sample(u, v, np.full(2, 0.01, np.float32))
+    assert a == pytest.approx(b, abs=1e-3)

@@ -72,12 +72,15 @@ def low_passed(field: np.ndarray, min_wavelength_px: float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class PebbleField:
-    """Clasts on the soil as periodic maps (4.1 m square at 2 mm): log-albedo change and the surface
-    slope (dh/dx, dh/dy of the clast's height above the soil, site x and y), each with its mip pyramid."""
+    """Clasts on the soil as one periodic 3-channel map (4.1 m square at 2 mm) with its mip pyramid:
+    log-albedo change, and the surface slope (dh/dx, dh/dy of the clast's height above the soil, site x
+    and y)."""
 
-    log_albedo: MipTexture
-    slope_x: MipTexture
-    slope_y: MipTexture
+    maps: MipTexture
+
+    def channel(self, k: int, level: int = 0) -> np.ndarray:
+        """One channel (0 log-albedo, 1 slope x, 2 slope y) of one mip level, (n, n)."""
+        return self.maps.levels[level][:, :, k]
 
     @staticmethod
     def generate(rng: np.random.Generator, per_m2: float) -> PebbleField:
@@ -118,16 +121,16 @@ class PebbleField:
             gx[iy[top], ix[top]] = sx[top]
             gy[iy[top], ix[top]] = sy[top]
             log_albedo[iy[top], ix[top]] = la
-        return PebbleField(log_albedo=MipTexture.build(log_albedo, _PEBBLE_TEXEL_M),
-                           slope_x=MipTexture.build(gx, _PEBBLE_TEXEL_M),
-                           slope_y=MipTexture.build(gy, _PEBBLE_TEXEL_M))
+        return PebbleField(maps=MipTexture.build(np.stack([log_albedo, gx, gy], axis=2), _PEBBLE_TEXEL_M))
 
 
 def _remap_points(image: np.ndarray, x_px: np.ndarray, y_px: np.ndarray) -> np.ndarray:
-    """Bilinear, wrapped samples (n,) of `image` at float pixel coordinates (n,), via cv2.remap."""
+    """Bilinear, wrapped samples of `image` ((h, w) or (h, w, c)) at float pixel coordinates (n,), via
+    cv2.remap: (n,) or (n, c)."""
     n = len(x_px)
+    channels = image.shape[2:]
     if n == 0:
-        return np.zeros(0, dtype=np.float32)
+        return np.zeros((0, *channels), dtype=np.float32)
     m = -(-n // _REMAP_WIDTH) * _REMAP_WIDTH
     mx = np.zeros(m, dtype=np.float32)
     my = np.zeros(m, dtype=np.float32)
@@ -135,14 +138,15 @@ def _remap_points(image: np.ndarray, x_px: np.ndarray, y_px: np.ndarray) -> np.n
     my[:n] = y_px
     out = cv2.remap(image, mx.reshape(-1, _REMAP_WIDTH), my.reshape(-1, _REMAP_WIDTH), cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_WRAP)
-    return out.reshape(-1)[:n]
+    return out.reshape(-1, *channels)[:n]
 
 
 @dataclass(frozen=True, eq=False)
 class MipTexture:
     """A periodic 2-D texture with its mip pyramid.
 
-    levels : float32 square images, level k has texels of texel_m * 2**k metres
+    levels : float32 square images ((n, n) or (n, n, c): c channels sampled together), level k has
+        texels of texel_m * 2**k metres
     texel_m : size of one texel of level 0 in metres
     """
 
@@ -162,7 +166,8 @@ class MipTexture:
         return self.levels[0].shape[0] * self.texel_m
 
     def sample(self, u_m: np.ndarray, v_m: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
-        """Texture values (n,) float32 at surface coordinates (u, v) metres, filtered to footprint_m (n,).
+        """Texture values (n,) (or (n, c)) float32 at surface coordinates (u, v) metres, filtered to
+        footprint_m (n,).
 
         Picks the two mip levels around log2(footprint / texel) and blends them (trilinear mipmapping).
         """
@@ -170,7 +175,10 @@ class MipTexture:
         level = np.clip(np.log2(np.maximum(footprint_m, 1e-9) / self.texel_m), 0.0, n_levels - 1.0)
         lo = np.minimum(np.floor(level).astype(np.int64), n_levels - 1)
         frac = (level - lo).astype(np.float32)
-        out = np.empty(len(u_m), dtype=np.float32)
+        channels = self.levels[0].shape[2:]
+        if channels:
+            frac = frac[:, None]
+        out = np.empty((len(u_m), *channels), dtype=np.float32)
         for k in range(int(lo.min(initial=0)), int(lo.max(initial=-1)) + 1):
             sel = np.flatnonzero(lo == k)
             if len(sel) == 0:
@@ -187,8 +195,11 @@ class MipTexture:
         img = self.levels[k]
         w = img.shape[0]
         texel = self.texel_m * (1 << k)
-        x = np.mod(u_m / texel, w).astype(np.float32)
-        y = np.mod(v_m / texel, w).astype(np.float32)
+        # wrapped into the period here (cv2.remap's fixed-point maps would overflow far from the origin)
+        x = u_m * (1.0 / texel)
+        y = v_m * (1.0 / texel)
+        x -= w * np.floor(x * (1.0 / w))
+        y -= w * np.floor(y * (1.0 / w))
         return _remap_points(img, x, y)
 
 
@@ -232,10 +243,8 @@ class SurfaceTextures:
             return np.zeros(n, dtype=np.float32), np.zeros((n, 2), dtype=np.float32)
         u = p_site_m[:, 0] + 5.3
         v = p_site_m[:, 1] - 2.9
-        la = self.pebbles.log_albedo.sample(u, v, footprint_m)
-        slope = np.stack([self.pebbles.slope_x.sample(u, v, footprint_m),
-                          self.pebbles.slope_y.sample(u, v, footprint_m)], axis=1)
-        return la, slope
+        m = self.pebbles.maps.sample(u, v, footprint_m)
+        return m[:, 0], m[:, 1:3]
 
     def rock_triplanar(self, p_local_m: np.ndarray, n_local: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
         """Rock texture (n,) at points (n, 3) and unit normals (n, 3) in a rock's own rotated axes."""
