@@ -212,6 +212,12 @@ def paper_html(paper: Mapping[str, Any]) -> str:
             f"({html.escape(', '.join(f'{k} {v:.0f} s' for k, v in timings.items()))}).</p>"
             + _table(["id", "claim", "paper", "ours", "holds?", "test"], rows)
             + f"<div class='plots'>{''.join(plots)}</div>")
+    sources = paper.get("simulator") or []
+    if sources:
+        body += ("<h2>What the simulator puts between the tracker and a perfect world, and why</h2>"
+                 + _table(["source", "value", "from", "why it matters"],
+                          [[html.escape(str(r.get(k, ""))) for k in ("source", "value", "from", "why")]
+                           for r in sources]))
     return _page("VTT: the paper's claims, measured", body)
 
 

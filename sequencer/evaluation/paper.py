@@ -70,9 +70,12 @@ class PaperResult:
     experiments: dict[str, Any]
 
     def to_dict(self) -> dict[str, Any]:
+        from sequencer.evaluation.simulator_sources import simulator_sources
+
         return {"claims": [c.to_dict() for c in self.claims], "runs": self.runs, "full": self.full,
                 "wall_s": self.wall_s, "timings_s": self.timings_s, "experiments": self.experiments,
-                "holds": sum(1 for c in self.claims if c.holds), "total": len(self.claims)}
+                "holds": sum(1 for c in self.claims if c.holds), "total": len(self.claims),
+                "simulator": simulator_sources()}
 
 
 def _noop(_: str) -> None:

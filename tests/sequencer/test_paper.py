@@ -105,3 +105,22 @@ def test_paper_report_charts_each_checkouts_ncc_beside_the_flight() -> None:
     assert "sol992_driveby.yaml (median 0.930)" in page  # both seeds pooled
     assert f"flight sol 992: {FLIGHT_NCC_SOL992[0]:.2f}" in page and "&lt;b&gt;odd&lt;/b&gt;" in page
     assert page.count("<circle") == 2 * 3 + 1  # every update is a point (the page has no other circles)
+
+
+def test_paper_report_says_what_the_simulator_changed_with_the_values_in_the_code() -> None:
+    from sequencer.evaluation.campaign_report import paper_html
+    from sequencer.evaluation.simulator_sources import simulator_sources
+    from tracker.daylight import SKYLIGHT_TO_BEAM
+    from tracker.sim.render import SensorModel
+
+    rows = simulator_sources()
+    by = {r["source"]: r for r in rows}
+    assert {"PMA pointing", "camera models", "auto exposure", "skylight in shadows", "clasts",
+            "visual odometry", "Autonav map", "designations"} <= set(by)
+    assert all(r["from"] and r["why"] for r in rows)  # every figure says where it comes from and why
+    assert f"{SKYLIGHT_TO_BEAM:g}" in by["skylight in shadows"]["value"]
+    assert f"{SensorModel().target_dn:g} DN" in by["auto exposure"]["value"]
+    assert by["visual odometry"]["value"] == "images" and by["Autonav map"]["value"] == "stereo"
+    page = paper_html({"claims": [], "experiments": {}, "simulator": rows + [{"source": "<i>x</i>"}]})
+    assert "What the simulator puts between the tracker and a perfect world" in page
+    assert "&lt;i&gt;x&lt;/i&gt;" in page and "<i>x</i>" not in page

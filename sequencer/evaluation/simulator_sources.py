@@ -1,0 +1,54 @@
+"""What the simulator behind `vtt paper` puts between the tracker and a perfect world, and why: each
+error source, light and texture figure with its value as the code holds it now, its source, and the
+claims it moves. The paper report prints it, so a reader sees what changed from an ideal simulator."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def simulator_sources(scene_name: str = "default") -> list[dict[str, str]]:
+    """Rows {source, value, from, why} for the scene's error sources and the renderer's light and
+    texture, values read from the code (not restated by hand)."""
+    from tracker.daylight import SKYLIGHT_TO_BEAM
+    from tracker.sim import texture
+    from tracker.sim.render import SKY_RADIANCE, SensorModel
+    from tracker.sim.scene import load_scene
+
+    scene = load_scene(scene_name)
+    e: dict[str, Any] = scene.errors.to_dict() if scene.errors is not None else {}
+    sensor = SensorModel()
+    rows = [
+        ("PMA pointing", f"{e.get('pma_pointing_sigma_mrad', 0.0):.2f} mrad per axis",
+         "Kim, Ansar, Steele 2005: 1.3 px rms after mast calibration",
+         "the subframe is not centred where the tracker thinks: the NCC search and the stereo window see it"),
+        ("camera models", f"{e.get('camera_model_sigma_px', 0.0):g} px; right against left {e.get('stereo_sigma_px', 0.0):g} px; "
+         f"baseline {1000 * e.get('baseline_sigma_m', 0.0):g} mm",
+         "Kim, Ansar, Steele 2005 (1.1 px rms residual); the paper's 1 px 3-sigma disparity; Maki et al. 2003",
+         "the images are rendered through true cameras and read through the flight models: range and "
+         "designation errors of the paper's size (the first sol-1100 update 21 cm off at 10 m)"),
+        ("downlink compression", f"{e.get('downlink_bits_per_pixel', 0.0):g} bpp ICER-like",
+         "INST_CMPRS_RATE of the real products in data/mer/", "designations are made on compressed images"),
+        ("auto exposure", f"brightest {100 - sensor.percentile:g} % of the frame at {sensor.target_dn:g} DN",
+         "the real labels: AUTO_EXPOSURE_DATA_CUT 2000, PERCENT 5, PIXEL_FRACTION 1.0 (measured 1689, 1822 DN)",
+         "was 3500 DN of the ground alone: twice the real signal, so noise mattered half as much"),
+        ("skylight in shadows", f"{SKYLIGHT_TO_BEAM:g} of the direct beam",
+         "Appelbaum and Flood 1990 at optical depth 0.5", "was 0.12: shadows and rock flanks 3-4 times too dark, "
+         "templates too contrasty; sol 992's median NCC fell from 0.945 into the flight's 0.79-0.94"),
+        ("sky brightness", f"radiance {SKY_RADIANCE:g} (2.36 times the ground)",
+         "measured on the real sol-1900 frame", "a bright sky edge, which stereo and the designation refuse"),
+        ("clasts", f"{texture.PEBBLES_PER_M2:g} per m2, radius {1000 * texture.PEBBLE_RADIUS_M[0]:g}-"
+         f"{1000 * texture.PEBBLE_RADIUS_M[1]:g} mm, shaded through their slopes",
+         "the real products' salient blob count and 1-3 px contrast (vtt texture-stats)",
+         "fine, sun-dependent detail a template must match; flat dark discs before"),
+        ("soil patches", f"wavelengths over {texture.SOIL_PATCH_MIN_WAVELENGTH_M:g} m, weight {texture.SOIL_COARSE_WEIGHT:g}",
+         "the real products' bright/dark ratio (1.50) at low 10-30 px contrast", "metre-scale brightness"),
+        ("visual odometry", str(e.get("visual_odometry", "truth+bias")), "Maimone, Cheng, Matthies 2007",
+         "features tracked between rendered pairs, with its own failures"),
+        ("Autonav map", str(e.get("autonav_map", "truth")), "dense stereo of rendered wedges (issue 9's stereo)",
+         "hazards placed where stereo sees them, unseen cells unknown"),
+        ("designations", "the ground tool's stereo pick on the rendered initial pair",
+         "each shipped sequence's comment gives the command", "designation error enters every run; campaigns "
+         "draw it from the ground tool's own 3-sigma"),
+    ]
+    return [{"source": a, "value": b, "from": c, "why": d} for a, b, c, d in rows]
