@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from tracker.errors import ProductError, SceneError
-from tracker.sim.scene import Scene, Sun, load_scene
+from tracker.sim.scene import Scene, Sun
 
 #: landing-site latitudes (deg, planetocentric): Opportunity at Meridiani Planum (Eagle crater, 1.95 S),
 #: Spirit in Gusev crater (14.57 S); used to move the sun to the planned time
@@ -42,7 +42,9 @@ def load_world(scene_ref: str | Path) -> Scene:
     """The world of a scene reference: a products scene file, or anything `load_scene` takes."""
     data = _products_yaml(Path(scene_ref))
     if data is None:
-        return load_scene(scene_ref)
+        from sequencer.scene_ref import shared_scene
+
+        return shared_scene(scene_ref)  # the one the validator and the flight rules built
     return build_products_scene(Path(scene_ref), data)
 
 

@@ -55,9 +55,23 @@ def resolve_scene(scene: object, base_dir: Path | None) -> str:
 
 @functools.lru_cache(maxsize=8)
 def cached_scene(name_or_path: str, mtime: float) -> Any:
-    """A built simulator scene, memoised per scene name or resolved file path and its modification time,
-    for the read-only checks (the validator's slope advice, the flight rules' terrain): building one
-    costs seconds, and a `vtt validate` or dry-run asks for it from both. The dry-run builds its own."""
+    """A built simulator scene, memoised per scene name or resolved file path and its modification time:
+    building one costs about a second, and a dry-run asks for it three times (the validator's slope
+    advice, the flight rules' terrain, the run's world). Scenes are frozen, so sharing one is safe."""
     from tracker.sim.scene import load_scene
 
     return load_scene(name_or_path)
+
+
+def shared_scene(name_or_path: str | Path) -> Any:
+    """`cached_scene` of a built-in scene name or a scene file, under the key the validator and the flight
+    rules use (the resolved file, a built-in name's shipped YAML, and its modification time)."""
+    from importlib import resources as importlib_resources
+
+    path = Path(name_or_path)
+    if path.suffix.lower() not in (".yaml", ".yml"):
+        path = Path(str(importlib_resources.files("tracker.sim") / "scenes")) / f"{name_or_path}.yaml"
+    try:
+        return cached_scene(str(path.resolve()), path.stat().st_mtime)
+    except OSError:
+        return cached_scene(str(name_or_path), 0.0)  # load_scene names what is missing

@@ -86,7 +86,6 @@ class PebbleField:
     def generate(rng: np.random.Generator, per_m2: float) -> PebbleField:
         n = _PEBBLE_SIZE_PX
         period_m = n * _PEBBLE_TEXEL_M
-        height = np.zeros((n, n), dtype=np.float32)
         log_albedo = np.zeros((n, n), dtype=np.float32)
         gx = np.zeros((n, n), dtype=np.float32)
         gy = np.zeros((n, n), dtype=np.float32)
@@ -98,29 +97,37 @@ class PebbleField:
         u = rng.uniform(0.0, 1.0, size=count)
         radii_m = (r0 ** -a - u * (r0 ** -a - r1 ** -a)) ** (-1.0 / a)
         albedo = rng.normal(0.0, PEBBLE_LOG_ALBEDO_SIGMA, size=count).astype(np.float32)
-        for (cx, cy), r_m, la in zip(centres, radii_m, albedo, strict=True):
-            r = r_m / _PEBBLE_TEXEL_M
-            x0, x1 = int(cx - r - 1), int(cx + r + 2)
-            y0, y1 = int(cy - r - 1), int(cy + r + 2)
-            ys, xs = np.mgrid[y0:y1, x0:x1]
-            dx = xs + 0.5 - cx
-            dy = ys + 0.5 - cy
+        radii = radii_m / _PEBBLE_TEXEL_M
+        # every clast's texels at once, grouped by the side of the box around it
+        x0 = np.floor(centres[:, 0] - radii - 1).astype(np.int64)
+        y0 = np.floor(centres[:, 1] - radii - 1).astype(np.int64)
+        side = np.ceil(2 * radii + 3).astype(np.int64)
+        cells: list[tuple[np.ndarray, ...]] = []
+        for w in np.unique(side):
+            g = np.flatnonzero(side == w)
+            oy, ox = np.mgrid[0:w, 0:w]
+            xs = x0[g, None, None] + ox[None]
+            ys = y0[g, None, None] + oy[None]
+            dx = xs + 0.5 - centres[g, 0, None, None]
+            dy = ys + 0.5 - centres[g, 1, None, None]
+            r2 = (radii[g] ** 2)[:, None, None]
             d2 = dx * dx + dy * dy
-            inside = d2 < r * r
-            h = PEBBLE_ASPECT * np.sqrt(np.maximum(r * r - d2, 0.0))  # texels
-            iy, ix = ys % n, xs % n
-            # a clast lies on top of any smaller one it overlaps: keep the higher surface
-            top = inside & (h > height[iy, ix])
-            if not np.any(top):
-                continue
-            root = np.sqrt(np.maximum(r * r - d2, 1e-6))
+            inside = d2 < r2
+            root = np.sqrt(np.maximum(r2 - d2, 1e-6))
+            h = PEBBLE_ASPECT * root  # texels
             sx = np.clip(-PEBBLE_ASPECT * dx / root, -_PEBBLE_MAX_SLOPE, _PEBBLE_MAX_SLOPE)
             sy = np.clip(-PEBBLE_ASPECT * dy / root, -_PEBBLE_MAX_SLOPE, _PEBBLE_MAX_SLOPE)
+            la = np.broadcast_to(albedo[g, None, None], inside.shape)
             # the texture's rows are site y, its columns site x (see MipTexture.sample)
-            height[iy[top], ix[top]] = h[top]
-            gx[iy[top], ix[top]] = sx[top]
-            gy[iy[top], ix[top]] = sy[top]
-            log_albedo[iy[top], ix[top]] = la
+            flat = (ys % n) * n + (xs % n)
+            cells.append(tuple(a[inside] for a in (flat, h, sx, sy, la)))
+        flat, h, sx, sy, la = (np.concatenate([c[k] for c in cells]) for k in range(5))
+        # a clast lies on top of any lower one it overlaps: each texel keeps the highest surface
+        top = np.zeros(n * n, dtype=np.float64)
+        np.maximum.at(top, flat, h)
+        win = h >= top[flat]
+        for grid, values in ((gx, sx), (gy, sy), (log_albedo, la)):
+            grid.reshape(-1)[flat[win]] = values[win]
         return PebbleField(maps=MipTexture.build(np.stack([log_albedo, gx, gy], axis=2), _PEBBLE_TEXEL_M))
 
 
