@@ -26,9 +26,12 @@ REAL_GROUND_ROWS = {
 }
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "mer"
 #: the rendered statistic must lie within these bands of the real products' range (min..max over the
-#: products): absolute for the slope, relative for the rest
+#: products): absolute for the slope and the template NCCs, relative for the rest
 BANDS = {"psd_slope": 0.5, "contrast_1px": 0.35, "contrast_3px": 0.35, "contrast_10px": 0.35,
-         "contrast_30px": 0.35, "bright_dark_ratio": 0.15, "pebbles_per_kpx": 0.6}
+         "contrast_30px": 0.35, "bright_dark_ratio": 0.15, "pebbles_per_kpx": 0.6,
+         "ncc_roll_4deg": 0.05, "ncc_roll_10deg": 0.05, "ncc_mag_1.1": 0.05, "ncc_mag_1.2": 0.05}
+#: the statistics whose band is absolute (the rest are relative)
+ABSOLUTE = ("psd_slope", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
 
 
 @dataclass(frozen=True)
@@ -44,12 +47,12 @@ class Comparison:
     @property
     def lo(self) -> float:
         r = min(self.real)
-        return r - self.band if self.name == "psd_slope" else r * (1.0 - self.band)
+        return r - self.band if self.name in ABSOLUTE else r * (1.0 - self.band)
 
     @property
     def hi(self) -> float:
         r = max(self.real)
-        return r + self.band if self.name == "psd_slope" else r * (1.0 + self.band)
+        return r + self.band if self.name in ABSOLUTE else r * (1.0 + self.band)
 
     @property
     def within(self) -> bool:
@@ -61,6 +64,10 @@ def _flat(stats: Any) -> dict[str, float]:
          "pebbles_per_kpx": stats.pebbles_per_kpx}
     for s, c in zip((1, 3, 10, 30), stats.contrast, strict=True):
         d[f"contrast_{s}px"] = c
+    from tracker.sim.texture_stats import TEMPLATE_WARPS
+
+    for (name, _, _), v in zip(TEMPLATE_WARPS, stats.template_ncc, strict=True):
+        d[name] = v
     return d
 
 

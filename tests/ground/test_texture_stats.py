@@ -10,7 +10,7 @@ import pytest
 
 from ground.texture_cli import DEFAULT_DATA_DIR, REAL_GROUND_ROWS, Comparison, compare
 from tracker.sim.texture import fractal_field
-from tracker.sim.texture_stats import texture_stats
+from tracker.sim.texture_stats import TEMPLATE_WARPS, texture_stats
 
 HAVE_DATA = all((DEFAULT_DATA_DIR / n).is_file() for n in REAL_GROUND_ROWS)
 
@@ -35,12 +35,25 @@ def test_pebbles_are_counted_and_contrast_scales_with_amplitude() -> None:
     assert all(h > 3 * l for h, l in zip(hi, lo, strict=True))
 
 
+def test_fine_texture_decorrelates_faster_under_roll_and_magnification_than_coarse() -> None:
+    """The template statistics: NCC of a rolled or magnified 21 x 21 template falls with the warp, and
+    faster on fine texture (a flat spectrum) than on coarse (a steep one)."""
+    rng = np.random.default_rng(4)
+    fine = texture_stats(1000 + 50 * fractal_field(rng, 512, 1.0)).template_ncc
+    coarse = texture_stats(1000 + 50 * fractal_field(rng, 512, 3.5)).template_ncc
+    names = [n for n, _, _ in TEMPLATE_WARPS]
+    roll4, roll10 = names.index("ncc_roll_4deg"), names.index("ncc_roll_10deg")
+    assert fine[roll10] < fine[roll4] < 1.0 and coarse[roll10] < coarse[roll4]
+    assert all(f < c for f, c in zip(fine, coarse, strict=True))
+
+
 @functools.lru_cache(maxsize=1)
 def _rows() -> dict[str, Comparison]:
     return {c.name: c for c in compare("default")}
 
 
-HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "bright_dark_ratio", "pebbles_per_kpx")
+HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "bright_dark_ratio", "pebbles_per_kpx",
+           "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
 # measured shortfall (issue 12), each product's view and sun rendered like for like: the rendered views
 # keep too much contrast at 10-30 px (0.038-0.039 and 0.029-0.037 against 0.021-0.025 and 0.015-0.018);
 # the rocks carry it (the scene without rocks is inside both bands)

@@ -1,5 +1,7 @@
 """Image statistics that say whether a rendered Navcam image looks like Mars: power spectrum slope, band
-contrast at 1-30 px, bright/dark patch ratio and the density of pebble-sized blobs.
+contrast at 1-30 px, bright/dark patch ratio, the density of pebble-sized blobs, and how fast a 21 x 21
+template of the ground decorrelates when the image rolls or magnifies (what VTT's roll compensation and
+template magnification are there for).
 
 Pure functions of a (h, w) image array and a ground mask; the same code measures the real Spirit
 products (`vtt texture-stats`) and the simulator's images, so the two are compared like for like.
@@ -15,6 +17,12 @@ import numpy as np
 from tracker.errors import TrackingError
 
 CONTRAST_SCALES_PX = (1.0, 3.0, 10.0, 30.0)
+#: (name, roll deg, magnification) of the template warps whose NCC is measured
+TEMPLATE_WARPS: tuple[tuple[str, float, float], ...] = (
+    ("ncc_roll_4deg", 4.0, 1.0), ("ncc_roll_10deg", 10.0, 1.0), ("ncc_mag_1.1", 0.0, 1.1), ("ncc_mag_1.2", 0.0, 1.2))
+_TEMPLATE_PX = 21  # the paper's template (2.7)
+_TEMPLATE_SEARCH_PX = 3
+_TEMPLATE_POINTS = 300
 _TILE_PX = 128
 _SLOPE_BAND = (1.0 / 64.0, 1.0 / 4.0)  # cycles per pixel: above the shading scales, below ICER's cut
 
@@ -30,16 +38,20 @@ class TextureStats:
     bright_dark_ratio : 90th over 10th percentile of the 9 x 9 px local mean (rocks against soil)
     pebbles_per_kpx : dark or bright blobs 2-4 px across (|DoG(1.5, 3)| peaks above 5 noise sigmas)
         per 1000 ground pixels
+    template_ncc : for each of TEMPLATE_WARPS, the median NCC of 21 x 21 ground templates rolled or
+        magnified about their centre against the unwarped image (best within +/-3 px), over 300 points
     """
 
     psd_slope: float
     contrast: tuple[float, ...]
     bright_dark_ratio: float
     pebbles_per_kpx: float
+    template_ncc: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, object]:
         d = asdict(self)
         d["contrast"] = {f"{s:g}px": c for s, c in zip(CONTRAST_SCALES_PX, self.contrast, strict=True)}
+        d["template_ncc"] = {name: v for (name, _, _), v in zip(TEMPLATE_WARPS, self.template_ncc, strict=True)}
         return d
 
 
@@ -83,6 +95,24 @@ def psd_slope(img: np.ndarray, mask: np.ndarray) -> float:
     return float(slope)
 
 
+def template_decorrelation(img: np.ndarray, points_yx: np.ndarray) -> tuple[float, ...]:
+    """Median NCC, for each of TEMPLATE_WARPS, of the 21 x 21 template at each point (y, x) (at least
+    30 px from the image edge) warped about its centre, against the unwarped image around the point."""
+    h = _TEMPLATE_PX // 2
+    r = h + _TEMPLATE_SEARCH_PX
+    out = []
+    for _, roll_deg, mag in TEMPLATE_WARPS:
+        scores = []
+        for y, x in points_yx:
+            big = img[y - 30:y + 31, x - 30:x + 31]
+            m = cv2.getRotationMatrix2D((30.0, 30.0), roll_deg, mag)
+            tpl = cv2.warpAffine(big, m, (61, 61), flags=cv2.INTER_LINEAR)[30 - h:31 + h, 30 - h:31 + h]
+            win = big[30 - r:31 + r, 30 - r:31 + r]
+            scores.append(float(cv2.matchTemplate(win, tpl, cv2.TM_CCOEFF_NORMED).max()))
+        out.append(float(np.median(scores)))
+    return tuple(out)
+
+
 def texture_stats(image: np.ndarray, ground_mask: np.ndarray | None = None) -> TextureStats:
     """The statistics of the ground pixels of an image (DN, any scale); mask (h, w) bool, default all."""
     img = np.asarray(image, dtype=np.float32)
@@ -103,6 +133,12 @@ def texture_stats(image: np.ndarray, ground_mask: np.ndarray | None = None) -> T
     fine = _dog(img, 0.5, weight)[inner]
     noise = 1.4826 * float(np.median(np.abs(fine - np.median(fine)))) * 3.0 + 1e-6
     peak = (np.abs(d) >= cv2.dilate(np.abs(d), np.ones((5, 5), np.uint8))) & (np.abs(d) > 5.0 * noise) & inner
+    away = inner.copy()  # whole 61 x 61 warp boxes inside the image
+    away[:30] = away[-30:] = False
+    away[:, :30] = away[:, -30:] = False
+    ys, xs = np.nonzero(away)
+    pick = np.random.default_rng(0).choice(len(ys), size=min(_TEMPLATE_POINTS, len(ys)), replace=False)
     return TextureStats(psd_slope=psd_slope(img, mask), contrast=contrast,
                         bright_dark_ratio=float(p90 / max(p10, 1e-6)),
-                        pebbles_per_kpx=float(1000.0 * peak.sum() / inner.sum()))
+                        pebbles_per_kpx=float(1000.0 * peak.sum() / inner.sum()),
+                        template_ncc=template_decorrelation(img, np.stack([ys[pick], xs[pick]], axis=1)))
