@@ -231,18 +231,27 @@ def to_matching_scale(image: np.ndarray) -> np.ndarray:
     return np.clip((img - lo) * scale, 0, 255).astype(np.uint8)
 
 
+_IMMERKAER_KERNEL = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
+#: a robust mean: the median of |N(0, 36 s^2)| is 0.6745 * 6 s
+_IMMERKAER_MEDIAN_TO_SIGMA = 1.0 / (0.6745 * 6.0)
+
+
+def _immerkaer_response(image: np.ndarray) -> np.ndarray:
+    """|Laplacian-difference| of the image: cancels smooth content, leaves 6 sigma-scaled noise."""
+    return np.abs(cv2.filter2D(np.asarray(image, dtype=np.float32), -1, _IMMERKAER_KERNEL,
+                               borderType=cv2.BORDER_REPLICATE))
+
+
 def noise_sigma(image: np.ndarray, mask: np.ndarray | None = None) -> float:
-    """Image noise sigma (Immerkaer 1996): the mean absolute response of a Laplacian-difference kernel
+    """Image noise sigma (Immerkaer 1996): the median absolute response of a Laplacian-difference kernel
     that cancels smooth image content, scaled to a Gaussian sigma; over `mask` pixels if given."""
-    k = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
-    r = np.abs(cv2.filter2D(np.asarray(image, dtype=np.float32), -1, k, borderType=cv2.BORDER_REPLICATE))
+    r = _immerkaer_response(image)
     if mask is not None:
         m = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         r = r[m]
     if r.size == 0:
         return 0.0
-    # a robust mean: the median of |N(0, 36 s^2)| is 0.6745 * 6 s
-    return float(np.median(r)) / (0.6745 * 6.0)
+    return float(np.median(r)) * _IMMERKAER_MEDIAN_TO_SIGMA
 
 
 def noise_sigma_map(image: np.ndarray, mask: np.ndarray | None = None, *, size_px: int = 5,
@@ -253,22 +262,21 @@ def noise_sigma_map(image: np.ndarray, mask: np.ndarray | None = None, *, size_p
     then interpolated by each pixel's local mean."""
     f = np.asarray(image, dtype=np.float32)
     mean = cv2.blur(f, (size_px, size_px))
-    k = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
-    r = np.abs(cv2.filter2D(f, -1, k, borderType=cv2.BORDER_REPLICATE))
+    r = _immerkaer_response(f)
     m = np.ones(f.shape, bool) if mask is None else cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     if not np.any(m):
         return np.zeros(f.shape, np.float32)
-    edges = np.unique(np.percentile(mean[m], np.linspace(0.0, 100.0, levels + 1)))
+    mm, rm = mean[m], r[m]
+    edges = np.unique(np.percentile(mm, np.linspace(0.0, 100.0, levels + 1)))
     if len(edges) < 3:
         return np.full(f.shape, noise_sigma(f, mask), np.float32)
-    band = np.clip(np.digitize(mean[m], edges[1:-1]), 0, len(edges) - 2)
-    rm = r[m]
+    band = np.clip(np.digitize(mm, edges[1:-1]), 0, len(edges) - 2)
     centres, sigmas = [], []
     for b in range(len(edges) - 1):
         sel = band == b
         if np.count_nonzero(sel) >= 100:
-            centres.append(float(np.median(mean[m][sel])))
-            sigmas.append(float(np.median(rm[sel])) / (0.6745 * 6.0))
+            centres.append(float(np.median(mm[sel])))
+            sigmas.append(float(np.median(rm[sel])) * _IMMERKAER_MEDIAN_TO_SIGMA)
     if not centres:
         return np.full(f.shape, noise_sigma(f, mask), np.float32)
     return np.interp(mean, centres, sigmas).astype(np.float32)

@@ -41,8 +41,10 @@ _PEBBLE_TEXEL_M = 0.002
 _PEBBLE_SIZE_PX = 2048
 
 
-def fractal_field(rng: np.random.Generator, size_px: int, exponent: float) -> np.ndarray:
-    """(size, size) float32 periodic field with power spectrum ~ f^-exponent, zero mean, unit std."""
+def fractal_field(rng: np.random.Generator, size_px: int, exponent: float,
+                  min_wavelength_px: float = 0.0) -> np.ndarray:
+    """(size, size) float32 periodic field with power spectrum ~ f^-exponent, zero mean, unit std;
+    wavelengths under `min_wavelength_px` rolled off (exp(-(f lambda)^2)) when it is given."""
     white = rng.standard_normal((size_px, size_px), dtype=np.float32)
     spec = scipy.fft.rfft2(white, workers=-1)
     fx = np.fft.fftfreq(size_px)[:, None]
@@ -52,22 +54,12 @@ def fractal_field(rng: np.random.Generator, size_px: int, exponent: float) -> np
     amp = f ** (-0.5 * exponent)
     amp[0, 0] = 0.0
     amp *= np.exp(-((f / 0.45) ** 2))  # tame the very last octave (pixel-level noise)
+    if min_wavelength_px > 0.0:
+        amp *= np.exp(-((f * min_wavelength_px) ** 2))
     field = scipy.fft.irfft2(spec * amp.astype(np.float32), s=(size_px, size_px), workers=-1)
     field -= field.mean()
     field /= field.std()
     return field.astype(np.float32)
-
-
-def low_passed(field: np.ndarray, min_wavelength_px: float) -> np.ndarray:
-    """The periodic field (n, n) with its wavelengths under `min_wavelength_px` taken out (a Gaussian
-    roll-off exp(-(f lambda)^2)), back to zero mean and unit std."""
-    n = field.shape[0]
-    f = np.hypot(np.fft.fftfreq(n)[:, None], np.fft.rfftfreq(n)[None, :])
-    spec = scipy.fft.rfft2(field, workers=-1) * np.exp(-((f * min_wavelength_px) ** 2)).astype(np.float32)
-    out = scipy.fft.irfft2(spec, s=field.shape, workers=-1)
-    out -= out.mean()
-    out /= out.std()
-    return out.astype(np.float32)
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,7 +215,7 @@ class SurfaceTextures:
     def generate(seed: int, *, pebbles_per_m2: float = PEBBLES_PER_M2) -> SurfaceTextures:
         rng = np.random.default_rng([seed, 3])
         soil_fine = fractal_field(rng, 2048, 1.7)
-        soil_coarse = low_passed(fractal_field(rng, 512, 2.2), SOIL_PATCH_MIN_WAVELENGTH_M / _SOIL_COARSE_TEXEL_M)
+        soil_coarse = fractal_field(rng, 512, 2.2, SOIL_PATCH_MIN_WAVELENGTH_M / _SOIL_COARSE_TEXEL_M)
         rock = fractal_field(rng, 1024, 1.5)
         # pits and veins on rock: thresholded second field adds sharp dark marks
         marks = fractal_field(rng, 1024, 2.0)
