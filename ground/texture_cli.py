@@ -88,33 +88,31 @@ def real_stats(data_dir: Path = DEFAULT_DATA_DIR) -> dict[str, dict[str, float]]
     return out
 
 
-def rendered_stats(scene_name: str, *, seed: int = 0,
-                   data_dir: Path = DEFAULT_DATA_DIR) -> dict[str, dict[str, float]]:
+def rendered_stats(scene_name: str, *, seed: int = 0, data_dir: Path = DEFAULT_DATA_DIR,
+                   without_rocks: bool = False) -> dict[str, dict[str, float]]:
     """Statistics of the scene's downlinked left image in each real product's view and sun (see the
-    module docstring), on that product's ground rows."""
-    import dataclasses
-
+    module docstring), on that product's ground rows. without_rocks : the same scene with no rocks but
+    the target (a diagnostic: what the rocks add)."""
     from ground.advisor import sun_az_el_deg
     from ground.products import read_product
     from tracker.sim.rig import SimRig
-    from tracker.sim.scene import Sun, load_scene
+    from tracker.sim.scene import Sun, build_scene, read_scene_data
     from tracker.sim.texture_stats import texture_stats
 
-    base = load_scene(scene_name)
-    yaw_deg = float(np.degrees(base.rover_start.yaw_rad))
+    data, path = read_scene_data(scene_name)
+    if without_rocks:
+        data = {**data, "rocks": {**(data.get("rocks") or {}), "count": 0, "far_count": 0}}
+    scene = build_scene(data, source=str(path), default_name=path.stem)
+    yaw_deg = float(np.degrees(scene.rover_start.yaw_rad))
+    rig = SimRig.build(scene, seed)
     out = {}
-    renderer = None
     for name, (r0, r1) in REAL_GROUND_ROWS.items():
         product = read_product(data_dir / name)
         view = product.instrument_az_el_deg.get("site")
         sun = sun_az_el_deg(product)
         if view is None or sun is None:
             raise ProductError(f"{data_dir / name}: the label gives no site-frame view or sun direction")
-        scene = dataclasses.replace(base, sun=Sun(azimuth_deg=(yaw_deg + sun[0] - view[0]) % 360.0,
-                                                  elevation_deg=sun[1]))
-        rig = SimRig.build(scene, seed, renderer=renderer)
-        renderer = rig.renderer
-        renderer.scene = scene
+        rig.renderer.set_sun(Sun(azimuth_deg=(yaw_deg + sun[0] - view[0]) % 360.0, elevation_deg=sun[1]))
         left, _ = rig.render_pair(scene.rover_start, 0.0, float(np.radians(view[1])), downlink=True)
         mask = left.truth.object_id >= 0
         mask[:r0] = False
@@ -123,9 +121,10 @@ def rendered_stats(scene_name: str, *, seed: int = 0,
     return out
 
 
-def compare(scene_name: str, data_dir: Path = DEFAULT_DATA_DIR, *, seed: int = 0) -> list[Comparison]:
+def compare(scene_name: str, data_dir: Path = DEFAULT_DATA_DIR, *, seed: int = 0,
+            without_rocks: bool = False) -> list[Comparison]:
     real = real_stats(data_dir)
-    sim = rendered_stats(scene_name, seed=seed, data_dir=data_dir)
+    sim = rendered_stats(scene_name, seed=seed, data_dir=data_dir, without_rocks=without_rocks)
     return [Comparison(k, tuple(v[k] for v in real.values()), tuple(v[k] for v in sim.values()), BANDS[k])
             for k in BANDS]
 
@@ -137,13 +136,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scene", default="default", help="simulator scene (default: default)")
     p.add_argument("--data", default=str(DEFAULT_DATA_DIR), help="folder of the real products")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--without-rocks", action="store_true",
+                   help="render the scene without its rocks (the target stays): what the rocks add")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    rows = compare(args.scene, Path(args.data), seed=args.seed)
-    doc = {"scene": args.scene, "real_products": list(REAL_GROUND_ROWS),
+    rows = compare(args.scene, Path(args.data), seed=args.seed, without_rocks=args.without_rocks)
+    doc = {"scene": args.scene, "without_rocks": args.without_rocks, "real_products": list(REAL_GROUND_ROWS),
            "statistics": [{"name": c.name, "real": list(c.real), "rendered": list(c.rendered), "band": [c.lo, c.hi],
                            "within": c.within} for c in rows]}
     table = [(c.name, " / ".join(f"{v:.4f}" for v in c.real), " / ".join(f"{v:.4f}" for v in c.rendered), f"{c.lo:.4f}..{c.hi:.4f}",

@@ -14,7 +14,7 @@ from typing import Any
 
 from sequencer.budget import KeepOutZone
 from sequencer.issues import Issue, Severity
-from sequencer.scene_ref import cached_scene
+from sequencer.scene_ref import shared_scene
 from sequencer.sequence import Sequence
 from sequencer.timeline import Activity, Timeline, scene_file, scene_start
 from sequencer.timetags import parse_time_tag
@@ -239,7 +239,7 @@ def _tilt(tl: Timeline, sequences: list[Sequence]) -> list[Violation]:
     if found is None:
         return []
     try:
-        scene = cached_scene(str(found.resolve()), found.stat().st_mtime)
+        scene = shared_scene(found)
     except (VttError, OSError):
         return []  # the validator reports an unusable scene
     terrain = getattr(scene, "terrain", None)

@@ -7,7 +7,6 @@ and field); it never raises for bad content. `check_file` loads and validates in
 from __future__ import annotations
 
 import difflib
-import functools
 import math
 import os
 from dataclasses import dataclass, field
@@ -20,7 +19,7 @@ from sequencer.flight_rules import sequence_rule_issues
 from sequencer.fprime import load_fprime_seq
 from sequencer.issues import Issue, SequenceValidationError, Severity, errors_of, summarize, warnings_of
 from sequencer.product_scene import is_products_scene
-from sequencer.scene_ref import cached_scene, is_file_reference, scene_file
+from sequencer.scene_ref import is_file_reference, scene_file, shared_scene
 from sequencer.sequence import FORMAT_VERSION, Command, LoadResult, Sequence, load_sequence
 from sequencer.timeline import scene_file as timeline_scene_file
 from sequencer.timetags import format_doy, parse_local_solar_time, parse_time_tag, parse_utc
@@ -418,21 +417,11 @@ def _scene_max_slope_deg(scene: Any, base_dir: Path | None) -> float | None:
         return None  # a refused scene file (reported on `scene`) is never opened
     if found is None:  # a built-in name: its shipped file, so the flight rules' load of it is the same one
         found = timeline_scene_file(scene, None)
-    key = str(found.resolve()) if found is not None else scene
-    try:
-        mtime = found.stat().st_mtime if found is not None else 0.0
-    except OSError:
-        mtime = 0.0
-    return _cached_slope(key, mtime)
-
-
-@functools.lru_cache(maxsize=16)
-def _cached_slope(name_or_path: str, mtime: float) -> float | None:
-    # loading a scene builds its terrain (about 0.5 s); memoised per scene file and modification time
+    ref = found if found is not None else scene
     # a scene file that cannot be built raises SceneError: the validator reports it on `scene`
-    if is_products_scene(name_or_path):  # a world from products: its slope is known only once built
+    if is_products_scene(ref):  # a world from products: its slope is known only once built
         return None
-    loaded = cached_scene(name_or_path, mtime)
+    loaded = shared_scene(ref)  # the one memoised scene the flight rules and the dry-run use too
     slope = float(loaded.mean_slope_deg)
     return slope if math.isfinite(slope) else None
 

@@ -75,3 +75,13 @@ def test_rendered_texture_lies_within_its_band_of_the_real_products(name: str) -
 def test_rendered_texture_shortfalls_are_still_outside_their_band(name: str) -> None:
     c = _rows()[name]
     assert c.within, (c.name, c.real, c.rendered, (c.lo, c.hi))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAVE_DATA, reason="the real Spirit products are not in ../shared/data/mer")
+def test_the_rocks_carry_the_excess_contrast_at_10_to_30_px() -> None:
+    """The shortfall's cause, measured: the same views without the scene's rocks (`vtt texture-stats
+    --without-rocks`) keep their 10 and 30 px band contrast inside the real products' bands."""
+    rows = {c.name: c for c in compare("default", without_rocks=True)}
+    for name in SHORT:
+        assert rows[name].within, (name, rows[name].real, rows[name].rendered)

@@ -225,10 +225,8 @@ def fake_scene_module(monkeypatch: pytest.MonkeyPatch) -> SimpleNamespace:
 
     module = SimpleNamespace(list_scenes=lambda: sorted(slopes), load_scene=load_scene)
     monkeypatch.setattr(validate_mod, "list_scenes", module.list_scenes)
-    monkeypatch.setattr(validate_mod, "cached_scene", lambda name, mtime: module.load_scene(name))
-    validate_mod._cached_slope.cache_clear()
-    yield module
-    validate_mod._cached_slope.cache_clear()
+    monkeypatch.setattr(validate_mod, "shared_scene", lambda ref: module.load_scene(str(ref)))
+    return module
 
 
 def _blind_goto(doc: Doc, scene: str) -> Doc:
@@ -274,10 +272,8 @@ def test_a_scene_file_that_cannot_be_built_is_an_error_not_a_skipped_check(valid
                                                                           tmp_path: Path) -> None:
     """A broken scene used to turn the scene checks off in silence; now it is reported on `scene`."""
     (tmp_path / "broken.yaml").write_text("name: broken\nterrain: 5\n", encoding="utf-8")
-    validate_mod._cached_slope.cache_clear()
     doc = _blind_goto(valid_doc, str(tmp_path / "broken.yaml"))
     issues = _issues(doc, dictionary, check_scene=True)
-    validate_mod._cached_slope.cache_clear()
     assert [i.field for i in issues] == ["scene"] and "cannot be loaded" in issues[0].message
 
 

@@ -217,3 +217,26 @@ def test_cli_refuses_a_sequence_with_errors_in_one_line(capsys, tmp_path: Path) 
     code = main(["dry-run", str(bad), "--no-progress"])
     err = capsys.readouterr().err
     assert code == 2 and "cannot dry-run a sequence with errors" in err and "Traceback" not in err
+
+
+def test_a_dry_run_builds_its_scene_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The validator's slope advice, the flight rules' terrain and the run's world share one memoised
+    scene (sequencer.scene_ref.shared_scene): building one costs about a second."""
+    import tracker.sim.scene as scene_mod
+    from sequencer.scene_ref import cached_scene
+
+    builds = []
+    real_build = scene_mod.build_scene
+
+    def counting_build(*args, **kwargs):
+        builds.append(kwargs.get("source"))
+        return real_build(*args, **kwargs)
+
+    monkeypatch.setattr(scene_mod, "build_scene", counting_build)
+    cached_scene.cache_clear()
+    try:
+        result = load_and_run(SEQ_DIR / "sol1100_approach.yaml", seed=0)
+    finally:
+        cached_scene.cache_clear()
+    assert result.status == "SUCCESS"
+    assert len(builds) == 1, builds

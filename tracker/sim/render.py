@@ -8,6 +8,7 @@ shot + read noise and 12-bit quantisation. Deterministic: same inputs give bit-i
 from __future__ import annotations
 
 import copy
+import dataclasses
 import statistics
 import time
 from collections.abc import Callable
@@ -29,6 +30,7 @@ from tracker.sim.scene import (
     OBJECT_TARGET,
     OBJECT_TERRAIN,
     Scene,
+    Sun,
 )
 from tracker.sim.texture import SurfaceTextures
 from tracker.subframe import subframe_origin
@@ -265,6 +267,11 @@ class Renderer:
         """Move the sun to another local true solar time (the time of day passing during a sol); the
         geometry, textures and ray-tracing structures stay."""
         self.scene = self.scene.with_local_solar_time(local_solar_time_h)
+
+    def set_sun(self, sun: Sun) -> None:
+        """Put the sun at another azimuth and elevation (`tracker.sim.scene.Sun`); the geometry, textures
+        and ray-tracing structures stay."""
+        self.scene = dataclasses.replace(self.scene, sun=sun)
 
     # ----- geometry helpers -------------------------------------------------------------------
     def _rays_window(self, eye: int, x0: int, y0: int, w: int, h: int) -> np.ndarray:
