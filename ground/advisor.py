@@ -45,8 +45,9 @@ AMBIGUOUS_SECOND_PEAK = 0.90
 LOW_TEXTURE_NCC = 0.85
 #: a template darker than a quarter of the way from the brightness of shadowed level ground (skylight
 #: only, `tracker.daylight`, at the image's sun) to the sunlit terrain of the image sits in a shadow: a
-#: limit of 0.49 with a high sun, 0.78 with the sun 11 deg up (shadow_fault: 99 % of shadowed ground
-#: under 0.76, 98 % of sunlit ground over it)
+#: limit of 0.49 with a high sun, 0.78 with the sun 11 deg up. On shadow_fault's downlinked pair
+#: (`python tests/sim/bench_light.py`) 98.9 % of shadowed ground lies under it but only 87.6 % of sunlit
+#: ground over it: with the sun that low, ground turned away from it is nearly as dark as a shadow
 SHADOW_LIMIT_FRACTION = 0.25
 #: the limit when the image gives no sun: the high-sun value
 SHADOW_BRIGHTNESS_RATIO = 0.55

@@ -67,7 +67,7 @@ class DenseStereoParams:
         MODE_SGBM. Measured against the truth, each where it is used: on full 1024 px frames the 5 paths
         bias disparities by -0.21 px and the 8 by +0.03 px (`tests/ground/bench_sgbm_modes.py`); on
         Autonav's 256 px wedges the 8 paths put flat ground 1.8 cm high (RMS 2.1 cm) and the 5 paths
-        0.5 cm (RMS 1.0 cm) (`tests/sim/test_autonav_stereo.py`)
+        0.5 cm (RMS 1.0 cm) (`python tests/sim/bench_autonav_sgbm_modes.py`)
     """
 
     num_disparities: int = 128

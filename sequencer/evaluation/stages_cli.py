@@ -5,7 +5,8 @@ odometry, Autonav's stereo map), from a profile of one run. A benchmark: it prin
     python -m sequencer.evaluation.stages_cli sequences/sol1100_approach.yaml --visodom
 
 --visodom runs the sequence's blind drives with visual odometry from the images (MOB_VISODOM_ENABLE
-before the first drive, drive_mode VISODOM), the issue-12 speed figure for sol 1100.
+before the first drive, drive_mode VISODOM), the issue-12 speed figure for sol 1100. --no-profile times
+the same run without the profiler (its overhead is about a third): the figure to quote.
 """
 
 from __future__ import annotations
@@ -48,8 +49,10 @@ def with_visual_odometry(seq: Any) -> Any:
     return dataclasses.replace(seq, commands=commands)
 
 
-def stage_seconds(path: str, seed: int = 0, *, visodom: bool = False) -> tuple[dict[str, float], float, str]:
-    """({stage: CPU s}, total CPU s, status) of one dry-run of a sequence file."""
+def stage_seconds(path: str, seed: int = 0, *, visodom: bool = False,
+                  profile_stages: bool = True) -> tuple[dict[str, float], float, str]:
+    """({stage: CPU s}, total CPU s, status) of one dry-run of a sequence file (no stages without the
+    profiler)."""
     from sequencer.dictionary import load_dictionary
     from sequencer.dryrun import run_sequence
     from sequencer.validate import load_valid, require_valid
@@ -59,6 +62,10 @@ def stage_seconds(path: str, seed: int = 0, *, visodom: bool = False) -> tuple[d
     if visodom:
         seq = with_visual_odometry(seq)
         require_valid(seq, dictionary)
+    if not profile_stages:
+        t0 = time.process_time()
+        result = run_sequence(seq, seed=seed, dictionary=dictionary)
+        return {}, time.process_time() - t0, str(result.status)
     profile = cProfile.Profile(time.process_time)
     t0 = time.process_time()
     profile.enable()
@@ -78,13 +85,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("sequence", help="a sequence file")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--visodom", action="store_true", help="blind drives with visual odometry from images")
+    parser.add_argument("--no-profile", action="store_true", help="time the run alone, without per-stage figures")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
-    stages, total, status = stage_seconds(args.sequence, args.seed, visodom=args.visodom)
+    stages, total, status = stage_seconds(args.sequence, args.seed, visodom=args.visodom,
+                                          profile_stages=not args.no_profile)
     wall = time.perf_counter() - t0
     vo = " with image visual odometry" if args.visodom else ""
-    print(f"{args.sequence}{vo} (seed {args.seed}): {status}, {total:.1f} s CPU in the run, {wall:.1f} s wall "
-          "(profiled: a plain run is faster)")
+    how = "not profiled" if args.no_profile else "profiled: a plain run is faster"
+    print(f"{args.sequence}{vo} (seed {args.seed}): {status}, {total:.1f} s CPU, {wall:.1f} s wall, loading "
+          f"and validating included ({how}); the whole process adds the imports")
     for label, seconds in stages.items():
         print(f"  {label:40s} {seconds:6.1f} s")
     return 0

@@ -25,3 +25,10 @@ def test_blind_drives_become_visodom_drives_with_visual_odometry_switched_on_fir
     # the original is untouched, and the variant validates
     assert all(c.args.get("drive_mode", "BLIND") == "BLIND" for c in seq.commands if c.mnemonic == "MOB_GOTO_VTT")
     require_valid(vo, dictionary)
+
+
+def test_the_unprofiled_timing_runs_the_sequence_and_reports_no_stages() -> None:
+    from sequencer.evaluation.stages_cli import stage_seconds
+
+    stages, cpu_s, status = stage_seconds(str(SOL1100), profile_stages=False)
+    assert stages == {} and cpu_s > 0 and status == "SUCCESS"

@@ -49,8 +49,8 @@ SKY_AMBIENT = SKYLIGHT_TO_BEAM
 # The sky's own radiance, in the same units: set so that the sky stands 2.36 times the ground's median, as
 # measured on the real sol-1900 Spirit product in data/mer/ (rows 0-150 of the sky, median 1719 DN,
 # against rows 320-1024 of the ground, 729 DN; sun 60 deg up, 25 deg off the view's azimuth), with the
-# default scene rendered in that view and sun (0.30 gave 1.07). One flat value: the real sky brightens
-# toward the sun and the horizon.
+# default scene rendered in that view and sun (0.30 gave 1.07; `python tests/sim/bench_light.py` prints
+# both). One flat value: the real sky brightens toward the sun and the horizon.
 SKY_RADIANCE = 0.66
 
 
