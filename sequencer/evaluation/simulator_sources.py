@@ -26,7 +26,7 @@ def simulator_sources(scene_name: str = "default") -> list[dict[str, str]]:
          f"baseline {1000 * e.get('baseline_sigma_m', 0.0):g} mm",
          "Kim, Ansar, Steele 2005 (1.1 px rms residual); the paper's 1 px 3-sigma disparity; Maki et al. 2003",
          "the images are rendered through true cameras and read through the flight models: range and "
-         "designation errors of the paper's size (the first sol-1100 update 21 cm off at 10 m)"),
+         "designation errors of the paper's size"),
         ("downlink compression", f"{e.get('downlink_bits_per_pixel', 0.0):g} bpp ICER-like",
          "INST_CMPRS_RATE of the real products in data/mer/", "designations are made on compressed images"),
         ("auto exposure", f"brightest {100 - sensor.percentile:g} % of the frame at {sensor.target_dn:g} DN",
@@ -34,7 +34,7 @@ def simulator_sources(scene_name: str = "default") -> list[dict[str, str]]:
          "was 3500 DN of the ground alone: twice the real signal, so noise mattered half as much"),
         ("skylight in shadows", f"{SKYLIGHT_TO_BEAM:g} of the direct beam",
          "Appelbaum and Flood 1990 at optical depth 0.5", "was 0.12: shadows and rock flanks 3-4 times too dark, "
-         "templates too contrasty; sol 992's median NCC fell from 0.945 into the flight's 0.79-0.94"),
+         "templates too contrasty, NCC above the flight's"),
         ("sky brightness", f"radiance {SKY_RADIANCE:g} (2.36 times the ground)",
          "measured on the real sol-1900 frame", "a bright sky edge, which stereo and the designation refuse"),
         ("clasts", f"{texture.PEBBLES_PER_M2:g} per m2, radius {1000 * texture.PEBBLE_RADIUS_M[0]:g}-"

@@ -15,6 +15,7 @@ import argparse
 import cProfile
 import dataclasses
 import pstats
+import sys
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -87,9 +88,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--visodom", action="store_true", help="blind drives with visual odometry from images")
     parser.add_argument("--no-profile", action="store_true", help="time the run alone, without per-stage figures")
     args = parser.parse_args(argv)
+    from tracker.errors import VttError
+
     t0 = time.perf_counter()
-    stages, total, status = stage_seconds(args.sequence, args.seed, visodom=args.visodom,
-                                          profile_stages=not args.no_profile)
+    try:
+        stages, total, status = stage_seconds(args.sequence, args.seed, visodom=args.visodom,
+                                              profile_stages=not args.no_profile)
+    except (VttError, OSError) as err:  # a missing or invalid sequence: say so, no traceback
+        print(f"stages_cli: {err}", file=sys.stderr)
+        return 1
     wall = time.perf_counter() - t0
     vo = " with image visual odometry" if args.visodom else ""
     how = "not profiled" if args.no_profile else "profiled: a plain run is faster"

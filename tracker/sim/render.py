@@ -378,7 +378,7 @@ class Renderer:
             sl = slice(y0 * w, y0 * w + len(d_rover))
             radiance[sl], ids[sl], _, _ = self._shade_rays(T_site_rover_true, camera.C, d_rover, rover, True,
                                                            ifov_rad=ifov_rad)
-        image, _ = self._expose(radiance.reshape(h, w), ids.reshape(h, w), image_index, int(eye))
+        image, _ = self._expose(radiance.reshape(h, w), image_index, int(eye))
         return image
 
     def _windows(self, subframe: Subframe | None) -> list[tuple[int, int, int, int]]:
@@ -408,7 +408,7 @@ class Renderer:
         full_cam = self._camera(az, el, eye)
         cam = full_cam.subframe(x0, y0, w, h)
         radiance, ids, rng_m, shadow = self._trace(T, az, el, eye, window, shade=True, tick=tick)
-        image, k = self._expose(radiance, ids, image_index, eye)
+        image, k = self._expose(radiance, image_index, eye)
         sun = self.scene.sun
         return RenderedImage(
             image=image, camera=cam, full_camera=full_cam, first_pixel_xy=(x0, y0), az_rad=float(az),
@@ -568,7 +568,7 @@ class Renderer:
             out[cand] = rover.occluded(p_rover, T.rotation.T @ sun_site)
         return out
 
-    def _expose(self, radiance: np.ndarray, ids: np.ndarray, image_index: int, eye: int) -> tuple[np.ndarray, float]:
+    def _expose(self, radiance: np.ndarray, image_index: int, eye: int) -> tuple[np.ndarray, float]:
         """Auto exposure, shot + read noise and 12-bit quantisation -> (uint16 image, DN per radiance)."""
         s = self.sensor
         ref = float(np.percentile(radiance, s.percentile))
