@@ -45,12 +45,14 @@ AMBIGUOUS_SECOND_PEAK = 0.90
 LOW_TEXTURE_NCC = 0.85
 #: a template darker than a quarter of the way from the brightness of shadowed level ground (skylight
 #: only, `tracker.daylight`, at the image's sun) to the sunlit terrain of the image sits in a shadow: a
-#: limit of 0.49 with a high sun, 0.78 with the sun 11 deg up. On shadow_fault's downlinked pair
-#: (`python tests/sim/bench_light.py`) 98.9 % of shadowed ground lies under it but only 87.6 % of sunlit
-#: ground over it: with the sun that low, ground turned away from it is nearly as dark as a shadow
+#: limit of 0.50 with a high sun, 0.79 with the sun 11 deg up. On shadow_fault's downlinked pair
+#: (`python tests/sim/bench_light.py`) 98.6 % of shadowed ground lies under it but only 86 % of sunlit
+#: ground over it: with the sun that low, ground turned away from it is lit at grazing incidence and
+#: nearly as dark as a shadow. A brightness cannot tell the two apart, and the advisory says so: both
+#: change their look quickly as the sun moves.
 SHADOW_LIMIT_FRACTION = 0.25
-#: the limit when the image gives no sun: the high-sun value
-SHADOW_BRIGHTNESS_RATIO = 0.55
+#: the sun's elevation taken when the image gives none: a high sun, the lowest limit
+NO_SUN_ELEVATION_DEG = 90.0
 #: pixels whose rays point this far below the horizon count as terrain for the sunlit reference
 TERRAIN_BELOW_HORIZON_DEG = 1.0
 #: the sunlit reference: this percentile of the terrain's brightness over the whole image
@@ -258,9 +260,7 @@ def shadow_brightness_limit(left: NavcamProduct) -> float:
     """The brightness ratio (template over the sunlit terrain) below which a pick is in shadow, at the
     image's own sun (see SHADOW_LIMIT_FRACTION)."""
     sun = sun_az_el_deg(left)
-    if sun is None:
-        return SHADOW_BRIGHTNESS_RATIO
-    shadow = level_shadow_brightness_ratio(sun[1])
+    shadow = level_shadow_brightness_ratio(NO_SUN_ELEVATION_DEG if sun is None else sun[1])
     return float(shadow + SHADOW_LIMIT_FRACTION * (1.0 - shadow))
 
 
@@ -280,8 +280,9 @@ def check_shadow(d: Designation, left: NavcamProduct, params: VttParams) -> list
         return []
     return [_advisory("IN_SHADOW",
                       f"the target is {100 * (1 - ratio):.0f}% darker than the sunlit terrain of the image "
-                      f"(brightness ratio {ratio:.2f}, limit {limit:.2f} at the image's sun): it is in shadow, "
-                      f"which moves with the sun and breaks the template match", ratio, limit)]
+                      f"(brightness ratio {ratio:.2f}, limit {limit:.2f} at the image's sun): it is in shadow or "
+                      f"turned away from the sun, and its look changes as the sun moves, which breaks the "
+                      f"template match", ratio, limit)]
 
 
 def check_rover_shadow(d: Designation, left: NavcamProduct, local_solar_time_h: float | None) -> list[Advisory]:

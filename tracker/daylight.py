@@ -8,15 +8,23 @@ from __future__ import annotations
 
 import math
 
-# Diffuse skylight on the ground, in units of the direct beam at normal incidence. Appelbaum and Flood
-# (1990, NASA TM-102299, "Solar radiation on Mars"; eq. 16-17 and their net-flux table): at optical depth
-# 0.5 and a high sun the beam is exp(-0.5) = 0.61 of the top of the atmosphere and the global flux on the
-# ground 0.89 of it (f = 0.80 over 1 - albedo 0.1), so the diffuse part is 0.28 of it: 0.46 of the beam,
-# nearly the same from a zenith angle of 0 to 40 deg. MER's Gusev and Meridiani skies stood at 0.3-1.0.
-# (The net-flux value is as recalled from the table; the table itself was not at hand.) One figure for
-# every sun: at a low sun the real beam weakens faster than the sky, so low-sun shadows are, if anything,
-# fainter still. The simulator's previous 0.12 left shadows three to four times too dark.
-SKYLIGHT_TO_BEAM = 0.46
+# Diffuse skylight on the ground, in units of the direct beam at normal incidence, from Appelbaum and Flood
+# (1990, NASA TM-102299, "Solar radiation on Mars", eq. 16-17 and Table III, Pollack's multiple-scattering
+# net flux for a surface albedo of 0.1). At optical depth tau the beam reaching the ground is exp(-tau) of the
+# top of the atmosphere and the global flux f / (1 - albedo) of it; the diffuse part is their difference.
+# MER's Gusev and Meridiani skies stood at tau 0.3-1.0; tau 0.5 is taken.
+OPTICAL_DEPTH = 0.5
+SURFACE_ALBEDO = 0.1  # the albedo of the table used
+# Table III at tau 0.5, sun at the zenith (the same table gives 0.810, 0.802, 0.778 and 0.708 at zenith
+# angles 0, 20, 40 and 60 deg, and 0.452 at 80 deg)
+NET_FLUX_TAU05_ZENITH0 = 0.810
+_BEAM = math.exp(-OPTICAL_DEPTH)
+# (0.810 / 0.9 - 0.607) / 0.607 = 0.48. One figure for every sun. By the same table the whole sky's diffuse
+# light grows against the beam as the sun sinks (0.51 at 40 deg from the zenith, 0.57 at 60, 1.4 at 80), but
+# dust scatters forward: the extra light comes from the aureole around the sun, which the rock casting a
+# shadow hides along with the sun itself. The simulator's first 0.12 left shadows three to four times too
+# dark.
+SKYLIGHT_TO_BEAM = round((NET_FLUX_TAU05_ZENITH0 / (1.0 - SURFACE_ALBEDO) - _BEAM) / _BEAM, 3)
 
 
 def level_shadow_brightness_ratio(sun_elevation_deg: float) -> float:

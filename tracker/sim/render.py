@@ -51,7 +51,7 @@ SKY_AMBIENT = SKYLIGHT_TO_BEAM
 # against rows 320-1024 of the ground, 729 DN; sun 60 deg up, 25 deg off the view's azimuth), with the
 # default scene rendered in that view and sun (0.30 gave 1.07; `python tests/sim/bench_light.py` prints
 # both). One flat value: the real sky brightens toward the sun and the horizon.
-SKY_RADIANCE = 0.66
+SKY_RADIANCE = 0.68
 
 
 @dataclass(frozen=True)
