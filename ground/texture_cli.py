@@ -29,7 +29,8 @@ DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "me
 #: products): absolute for the slope and the template NCCs, relative for the rest
 BANDS = {"psd_slope": 0.5, "contrast_1px": 0.35, "contrast_3px": 0.35, "contrast_10px": 0.35,
          "contrast_30px": 0.35, "bright_dark_ratio": 0.15, "pebbles_per_kpx": 0.6,
-         "ncc_roll_4deg": 0.05, "ncc_roll_10deg": 0.05, "ncc_mag_1.1": 0.05, "ncc_mag_1.2": 0.05}
+         "ncc_roll_4deg": 0.05, "ncc_roll_10deg": 0.05, "ncc_mag_1.1": 0.05, "ncc_mag_1.2": 0.05,
+         "dark_fraction": 0.6}
 #: the statistics whose band is absolute (the rest are relative)
 ABSOLUTE = ("psd_slope", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
 
@@ -61,7 +62,7 @@ class Comparison:
 
 def _flat(stats: Any) -> dict[str, float]:
     d = {"psd_slope": stats.psd_slope, "bright_dark_ratio": stats.bright_dark_ratio,
-         "pebbles_per_kpx": stats.pebbles_per_kpx}
+         "pebbles_per_kpx": stats.pebbles_per_kpx, "dark_fraction": stats.dark_fraction}
     for s, c in zip((1, 3, 10, 30), stats.contrast, strict=True):
         d[f"contrast_{s}px"] = c
     from tracker.sim.texture_stats import TEMPLATE_WARPS

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 # Diffuse skylight on the ground, in units of the direct beam at normal incidence, from Appelbaum and Flood
 # (1990, NASA TM-102299, "Solar radiation on Mars", eq. 16-17 and Table III, Pollack's multiple-scattering
 # net flux for a surface albedo of 0.1). At optical depth tau the beam reaching the ground is exp(-tau) of the
@@ -32,3 +34,18 @@ def level_shadow_brightness_ratio(sun_elevation_deg: float) -> float:
     beam plus skylight, for the sun `sun_elevation_deg` above the horizon (1 with the sun down)."""
     beam = max(math.sin(math.radians(sun_elevation_deg)), 0.0)
     return SKYLIGHT_TO_BEAM / (beam + SKYLIGHT_TO_BEAM)
+
+
+def diffuse_irradiance(cos_tilt: np.ndarray, sun_elevation_deg: float, ground_albedo: float) -> np.ndarray:
+    """The light on a surface besides the direct beam, in units of the beam at normal incidence: the
+    sky's and that reflected by the ground around it, for surfaces tilted from level by angles whose
+    cosines are `cos_tilt` (1 facing up, 0 vertical, -1 facing down).
+
+    Appelbaum, Flood and Norambuena (1994, "Solar radiation on Mars: tracking photovoltaic array",
+    NASA TM-106700, eq. 3): an inclined surface receives the horizontal diffuse flux times
+    cos^2(tilt / 2), the sky it sees, and the ground's albedo times the horizontal global flux times
+    sin^2(tilt / 2), the ground it sees. A rock's flank facing away from the sun is lit by both halves.
+    """
+    c = np.clip(np.asarray(cos_tilt, dtype=np.float64), -1.0, 1.0)
+    global_level = max(math.sin(math.radians(sun_elevation_deg)), 0.0) + SKYLIGHT_TO_BEAM
+    return SKYLIGHT_TO_BEAM * 0.5 * (1.0 + c) + float(ground_albedo) * global_level * 0.5 * (1.0 - c)

@@ -98,7 +98,9 @@ def _first_designation(sim, pixels) -> Designation:
 @pytest.mark.xfail(strict=True, reason=(
     "on issue 12's Mars-like default scene (new soil texture and pebbles) the pick 4 px inside the biggest "
     "rock's top sees no disparity step above 2 px (measured 0.5 px on the realistic render; the probe across "
-    "the edge scores under stereo_min), so the inside-the-edge assertion fails; the behind-the-edge pick fires"))
+    "the edge scores under stereo_min), so the inside-the-edge assertion fails; the behind-the-edge pick fires. "
+    "A second ring of probes 16 px out catches it, but raised the false alarms on open ground (picks 15 px or "
+    "more from any rock) from 8 % to 22 % in the test below: not taken"))
 def test_pick_on_a_rock_boundary_fires_and_the_rock_centre_does_not(sim_default) -> None:
     L, R = sim_default.left, sim_default.right
     mask, centre = _biggest_rock(sim_default)

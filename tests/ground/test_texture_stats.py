@@ -52,12 +52,13 @@ def _rows() -> dict[str, Comparison]:
     return {c.name: c for c in compare("default")}
 
 
-HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "bright_dark_ratio", "pebbles_per_kpx",
+HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "contrast_10px", "bright_dark_ratio", "pebbles_per_kpx",
            "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
 # measured shortfall (issue 12), each product's view and sun rendered like for like: the rendered views
-# keep too much contrast at 10-30 px (0.038-0.039 and 0.029-0.037 against 0.021-0.025 and 0.015-0.018);
-# the rocks carry it (the scene without rocks is inside both bands)
-SHORT = ("contrast_10px", "contrast_30px")
+# keep a little too much contrast at 30 px (0.025-0.026 against 0.015-0.018, band up to 0.025) and too
+# many pixels darker than half their surroundings (1.4-1.6 % against 0.05-0.24 %): the rocks' flanks
+# turned from the sun (tracker/sim/rocks.py EXPOSED_HEIGHT_FRACTION)
+SHORT = ("contrast_30px", "dark_fraction")
 
 
 @pytest.mark.slow
@@ -79,9 +80,23 @@ def test_rendered_texture_shortfalls_are_still_outside_their_band(name: str) -> 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not HAVE_DATA, reason="the real Spirit products are not in ../shared/data/mer")
-def test_the_rocks_carry_the_excess_contrast_at_10_to_30_px() -> None:
-    """The shortfall's cause, measured: the same views without the scene's rocks (`vtt texture-stats
-    --without-rocks`) keep their 10 and 30 px band contrast inside the real products' bands."""
+def test_the_rocks_carry_the_shortfalls() -> None:
+    """The shortfalls' cause, measured: the same views without the scene's rocks (`vtt texture-stats
+    --without-rocks`) lower every shortfall statistic, and bring the dark fraction into its band."""
+    with_rocks = _rows()
     rows = {c.name: c for c in compare("default", without_rocks=True)}
     for name in SHORT:
-        assert rows[name].within, (name, rows[name].real, rows[name].rendered)
+        assert all(a < b for a, b in zip(rows[name].rendered, with_rocks[name].rendered, strict=True)), name
+    assert rows["dark_fraction"].within, (rows["dark_fraction"].real, rows["dark_fraction"].rendered)
+
+
+def test_dark_fraction_counts_the_pixels_under_half_their_surroundings() -> None:
+    rng = np.random.default_rng(2)
+    img = 1000 + 10 * rng.standard_normal((512, 512)).astype(np.float32)
+    assert texture_stats(img).dark_fraction == 0.0
+    spotted = img.copy()
+    for y in range(100, 420, 40):
+        for x in range(100, 420, 40):
+            spotted[y - 2:y + 3, x - 2:x + 3] = 300  # 64 spots of 25 px, at 0.3 of the ground
+    inner_share = 64 * 25 / 512 ** 2
+    assert texture_stats(spotted).dark_fraction == pytest.approx(inner_share, rel=0.15)

@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 from tracker.camera import CameraModel
-from tracker.daylight import SKYLIGHT_TO_BEAM
+from tracker.daylight import SKYLIGHT_TO_BEAM, diffuse_irradiance
 from tracker.detector import NAVCAM_GAIN_E_PER_DN, NAVCAM_MAX_DN, NAVCAM_READ_NOISE_E
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
@@ -46,6 +46,9 @@ EYES = ("LEFT", "RIGHT")
 
 # diffuse skylight on the ground (tracker/daylight.py: Appelbaum and Flood 1990)
 SKY_AMBIENT = SKYLIGHT_TO_BEAM
+# the ground's albedo for the light it reflects onto rocks, where a world gives no soil (the default
+# scene's soil)
+DEFAULT_GROUND_ALBEDO = 0.22
 # The sky's own radiance, in the same units: set so that the sky stands 2.36 times the ground's median, as
 # measured on the real sol-1900 Spirit product in data/mer/ (rows 0-150 of the sky, median 1719 DN,
 # against rows 320-1024 of the ground, 729 DN; sun 60 deg up, 25 deg off the view's azimuth), with the
@@ -532,16 +535,24 @@ class Renderer:
             tex[r_idx] = self._textures.rock_triplanar(local, n_s[r_idx], footprint[r_idx]) * 0.45
         albedo = self._albedo[obj] * np.exp(np.clip(tex, -3.0, 3.0))
         cos_i = np.maximum(_dot(n_s, sun_site), 0.0) * lit
-        sky_view = 0.75 + 0.25 * np.clip(-n_s[:, 2], 0.0, 1.0)
-        radiance[k] = albedo * (cos_i + self.sensor.ambient * sky_view)
+        diffuse = self._diffuse(-n_s[:, 2], sun_site)
+        radiance[k] = albedo * (cos_i + diffuse)
         baked = getattr(self.scene, "baked", None)
         if baked is not None:  # a world from products: where the left image saw the surface, it is the light
             value, seen = baked.sample(p)
             cos_sun = np.maximum(_dot(n_s, sun_site), 0.0)
-            sky = self.sensor.ambient * sky_view
-            dim = np.where(rover_shade, sky / np.maximum(cos_sun + sky, 1e-6), 1.0)
+            dim = np.where(rover_shade, diffuse / np.maximum(cos_sun + diffuse, 1e-6), 1.0)
             radiance[k[seen]] = (value * dim)[seen]
         return radiance, ids, rng_m, shadow
+
+    def _diffuse(self, cos_tilt: np.ndarray, sun_site: np.ndarray) -> np.ndarray:
+        """Sky and ground-reflected light (tracker.daylight.diffuse_irradiance) on surfaces whose
+        upward normal components are `cos_tilt`, scaled to this sensor's skylight (float32)."""
+        sun_el_deg = float(np.degrees(np.arcsin(np.clip(-sun_site[2], -1.0, 1.0))))
+        soil = getattr(self.scene, "soil", None)
+        ground_albedo = soil.albedo if soil is not None else DEFAULT_GROUND_ALBEDO
+        scale = self.sensor.ambient / SKYLIGHT_TO_BEAM
+        return (scale * diffuse_irradiance(cos_tilt, sun_el_deg, ground_albedo)).astype(np.float32)
 
     def _rover_body_box(self) -> tuple[np.ndarray, np.ndarray]:
         if self._rover_static is None:

@@ -17,6 +17,15 @@ from tracker.sim.terrain import Terrain
 
 _SINK_M = 0.01
 
+# The rock's exposed height over its length: partly buried, platy rocks, as both real Spirit frames in
+# data/mer/ show them (lit flat tops, thin dark edges). Set against those frames with `vtt texture-stats`
+# (each frame's view and sun): at the earlier 0.35-0.7 (no source) the domes' flanks turned from the sun
+# put 1.9-2.6 % of the ground under half its surroundings (real 0.05-0.24 %) and the band contrast at
+# 0.036-0.038 at 10 px (real 0.021-0.025, band up to 0.034) and 0.028-0.035 at 30 px (band up to 0.025);
+# at 0.2-0.45 they read 1.4-1.6 %, 0.027-0.032 and 0.025-0.026. No publication figure was at hand
+# (Golombek and Rapp 1997 fit heights against diameters at the Viking sites).
+EXPOSED_HEIGHT_FRACTION = (0.2, 0.45)
+
 
 @dataclass(frozen=True, eq=False)
 class Rock:
@@ -188,7 +197,7 @@ def place_rocks(rng: np.random.Generator, terrain: Terrain, n: int, region_m: Se
                 continue
             if any(np.hypot(x - dx, y - dy) < dr + rad + 0.02 for dx, dy, dr in discs):
                 continue
-            height = float(size) * float(rng.uniform(0.35, 0.7))
+            height = float(size) * float(rng.uniform(*EXPOSED_HEIGHT_FRACTION))
             albedo = float(rng.uniform(0.16, 0.34))
             rocks.append(make_rock(rng, terrain, x, y, float(size), height, albedo=albedo))
             discs.append((x, y, rad))

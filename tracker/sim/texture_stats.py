@@ -24,6 +24,7 @@ _TEMPLATE_PX = 21  # the paper's template (2.7)
 _TEMPLATE_SEARCH_PX = 3
 _TEMPLATE_POINTS = 300
 _TILE_PX = 128
+_DARK_SURROUND_PX = 20.0
 _SLOPE_BAND = (1.0 / 64.0, 1.0 / 4.0)  # cycles per pixel: above the shading scales, below ICER's cut
 
 
@@ -40,6 +41,8 @@ class TextureStats:
         per 1000 ground pixels
     template_ncc : for each of TEMPLATE_WARPS, the median NCC of 21 x 21 ground templates rolled or
         magnified about their centre against the unwarped image (best within +/-3 px), over 300 points
+    dark_fraction : share of the ground pixels darker than half their surroundings (the ground's mean
+        within a Gaussian of 20 px): rock flanks turned from the sun, deep shadows
     """
 
     psd_slope: float
@@ -47,6 +50,7 @@ class TextureStats:
     bright_dark_ratio: float
     pebbles_per_kpx: float
     template_ncc: tuple[float, ...] = ()
+    dark_fraction: float = float("nan")
 
     def to_dict(self) -> dict[str, object]:
         d = asdict(self)
@@ -127,6 +131,7 @@ def texture_stats(image: np.ndarray, ground_mask: np.ndarray | None = None) -> T
     weight = mask.astype(np.float32)
     contrast = tuple(float(_dog(img, s, weight)[inner].std() / mean) for s in CONTRAST_SCALES_PX)
     local = cv2.blur(img * weight, (9, 9)) / np.maximum(cv2.blur(weight, (9, 9)), 1e-6)
+    dark = float(np.mean(img[inner] < 0.5 * _blur_within(img, weight, _DARK_SURROUND_PX)[inner]))
     p10, p90 = np.percentile(local[inner], [10, 90])
     # pebbles: extrema of a 1.5-3 px DoG standing 5 noise sigmas out (noise from the finest band's MAD)
     d = _dog(img, 1.5, weight)
@@ -141,4 +146,5 @@ def texture_stats(image: np.ndarray, ground_mask: np.ndarray | None = None) -> T
     return TextureStats(psd_slope=psd_slope(img, mask), contrast=contrast,
                         bright_dark_ratio=float(p90 / max(p10, 1e-6)),
                         pebbles_per_kpx=float(1000.0 * peak.sum() / inner.sum()),
-                        template_ncc=template_decorrelation(img, np.stack([ys[pick], xs[pick]], axis=1)))
+                        template_ncc=template_decorrelation(img, np.stack([ys[pick], xs[pick]], axis=1)),
+                        dark_fraction=dark)
