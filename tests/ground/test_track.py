@@ -109,7 +109,7 @@ def moves(sim_default) -> dict[str, Move]:
 
 
 def _rock_picks(sim, n: int = 3) -> list[tuple[float, float]]:
-    """Innermost pixels of the n biggest rocks (at least 5 px in radius) within 130 px of the image
+    """Innermost pixels of the n biggest rocks (at least 3 px in radius) within 130 px of the image
     centre of the initial left image that the advisor calls good targets."""
     ids = sim.truth.object_id
     found = []
@@ -119,7 +119,7 @@ def _rock_picks(sim, n: int = 3) -> list[tuple[float, float]]:
         depth = ndimage.distance_transform_edt(np.pad(ids[sl] == i, 1))[1:-1, 1:-1]
         cy, cx = np.unravel_index(int(np.argmax(depth)), depth.shape)
         x, y = float(cx + sl[1].start), float(cy + sl[0].start)
-        if depth.max() >= 5.0 and abs(x - 511.5) < 130 and abs(y - 511.5) < 130:
+        if depth.max() >= 3.0 and abs(x - 511.5) < 130 and abs(y - 511.5) < 130:
             found.append((float(depth.max()), (x, y)))
     good = [xy for _, xy in sorted(found, reverse=True)
             if designate_stereo(sim.left, sim.right, xy).advisories == []]
