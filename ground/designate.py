@@ -79,6 +79,10 @@ class Designation:
     centering_pma_az_deg, centering_pma_el_deg : the pointing that would centre the target (None when
         the mast cannot point there)
     in_image : whether `pixel` lies inside the left image (a 3D designation may lie outside it)
+    disparity_3sigma_px : the stated disparity error (3 sigma) behind the covariance: the paper's
+        matching and calibration budget with the template's shear between the views (stereo only)
+    disparity_gradient_px_per_row : the disparity's change per image row across the template, measured
+        half a template above and below the pick (None where a probe found no match)
     """
 
     pixel: tuple[float, float]
@@ -100,6 +104,8 @@ class Designation:
     product: str = ""
     stereo_second_score: float | None = None
     in_image: bool = True
+    disparity_3sigma_px: float | None = None
+    disparity_gradient_px_per_row: float | None = None
 
     @property
     def ellipsoid_3sigma_site(self) -> tuple[np.ndarray, np.ndarray]:
@@ -117,6 +123,8 @@ class Designation:
             "stereo_score": self.stereo_score,
             "stereo_second_score": self.stereo_second_score,
             "disparity_px": self.disparity_px,
+            "disparity_3sigma_px": self.disparity_3sigma_px,
+            "disparity_gradient_px_per_row": self.disparity_gradient_px_per_row,
             "range_m": self.range_m,
             "range_3sigma_m": self.range_3sigma_m,
             "method": self.method,
@@ -261,7 +269,13 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
     The uncertainty is the paper's: `disparity_3sigma_px` of disparity error at 3 sigma, carried by the
     right pixel through the triangulation's Jacobian to the 3 x 3 covariance (the pick fixes the left
     ray), so its line-of-sight part is the paper's R^2 / (f B) per pixel of disparity error (1.41 px:
-    matching and calibration); across the ray, `POINTING_SIGMA_PX` of pointing knowledge. Refuses (DesignationError) a pick outside the
+    matching and calibration); across the ray, `POINTING_SIGMA_PX` of pointing knowledge. On top, the
+    template's shear between the views: where the disparity changes across the template (ground seen
+    obliquely: about B / H = 0.2 / 1.5 = 0.13 px per row on level ground), the match follows whichever
+    rows carry the texture, anywhere within half a template of the centre; uniform over that span, its
+    sigma is |gradient| * half / sqrt(3), about 0.8 px on level ground. Without it the stated 3 sigma
+    held 89.5 % of the picks on the downlinked default pair; with it, 95.5 %
+    (tests/ground/test_designate_realistic.py). Refuses (DesignationError) a pick outside the
     image or within half a template of its edge, a right product that is not the stereo partner, a pick
     without a stereo match (score below `params.stereo_min`, or a match that does not map back to the
     pick: the left-right check), and the sky or the far horizon (disparity under 2 px).
@@ -317,8 +331,11 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
     p_rover = np.asarray(st.p_m, dtype=float)
     if (p_rover - lc.C) @ lc.A <= 0:
         raise DesignationError(f"stereo for {where} triangulates behind the camera")
-    cov_rover = _stereo_covariance(lc, px, rc, np.asarray(st.right_xy, dtype=float), disparity_3sigma_px / 3.0,
-                                   POINTING_SIGMA_PX)
+    gradient = _disparity_gradient_px_per_row(limg, lc, rimg, rc, px, params, d_max)
+    half = params.template_size_px // 2
+    shear_sigma = 0.0 if gradient is None else abs(gradient) * half / float(np.sqrt(3.0))
+    sigma_d = float(np.hypot(disparity_3sigma_px / 3.0, shear_sigma))
+    cov_rover = _stereo_covariance(lc, px, rc, np.asarray(st.right_xy, dtype=float), sigma_d, POINTING_SIGMA_PX)
     R = left.T_site_rover.rotation
     cov_site = R @ cov_rover @ R.T
     rng = float(np.linalg.norm(p_rover - lc.C))
@@ -330,10 +347,33 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
         p_site_m=left.T_site_rover.apply(p_rover), cov_p_rover_m2=cov_rover, cov_p_site_m2=cov_site,
         method="stereo", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
         centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path),
-        stereo_second_score=float(st.second_score))
+        stereo_second_score=float(st.second_score), disparity_3sigma_px=3.0 * sigma_d,
+        disparity_gradient_px_per_row=gradient)
     if advise:
         d.advisories = advise_designation(d, left, right, params=params, local_solar_time_h=local_solar_time_h)
     return d
+
+
+def _disparity_gradient_px_per_row(limg: np.ndarray, lc: CameraModel, rimg: np.ndarray, rc: CameraModel,
+                                   px: np.ndarray, params: VttParams, d_max: float) -> float | None:
+    """The disparity's change per image row across the pick's template: point stereo half a template
+    above and below it. None where a probe leaves the image or finds no match."""
+    half = params.template_size_px // 2
+    ds = []
+    for dy in (-half, half):
+        q = (float(px[0]), float(px[1]) + dy)
+        if not bool(lc.contains(np.array(q), margin_px=half + 0.5)[0]):
+            return None
+        try:
+            m = point_stereo(limg, lc, rimg, rc, q, template_size_px=params.template_size_px,
+                             epipolar_tolerance_px=params.epipolar_tolerance_px, disparity_min_px=0.0,
+                             disparity_max_px=d_max)
+        except TrackingError:
+            return None
+        if m.score < params.stereo_min:
+            return None
+        ds.append(float(m.disparity_px))
+    return (ds[1] - ds[0]) / (2.0 * half)
 
 
 def _check_not_sky(limg: np.ndarray, px: np.ndarray, el_deg: float, where: str) -> None:

@@ -12,6 +12,7 @@ import pytest
 
 from ground.advisor import advise_designation
 from ground.designate import (
+    DISPARITY_3SIGMA_PX,
     GROUND_PLANE_Z_ROVER_M,
     Designation,
     DesignationError,
@@ -96,7 +97,8 @@ def test_range_3sigma_matches_the_papers_formula(sim_default) -> None:
     """3-sigma along the line of sight = R^2 / (f B) per pixel of disparity error: exact near the central
     column, within 10 % over the frame (off-axis rays see a slightly shorter effective baseline). The
     paper's 1 px (matching) gives 0.41 m at 10 m; with the pair's calibration (1 px more, independent)
-    the stated figure is 1.41 px, 0.58 m at 10 m."""
+    the budget is 1.41 px, 0.58 m at 10 m; each designation states it with its template's shear on top
+    (`disparity_3sigma_px`), never less than the budget."""
     L, R = sim_default.left, sim_default.right
     f_px, B_m = L.camera.hs, float(np.linalg.norm(R.camera.C - L.camera.C))
     assert paper_range_3sigma_m(10.0, f_px, B_m, 1.0) == pytest.approx(0.41, abs=0.01)
@@ -105,16 +107,34 @@ def test_range_3sigma_matches_the_papers_formula(sim_default) -> None:
     for y in (470.0, 511.5, 560.0, 640.0, 760.0, 900.0):
         for x in (150.0, 511.5, 870.0):
             d = designate_stereo(L, R, (x, y), advise=False)
-            ratio = d.range_3sigma_m / paper_range_3sigma_m(d.range_m, f_px, B_m)
+            assert d.disparity_3sigma_px is not None and d.disparity_3sigma_px >= DISPARITY_3SIGMA_PX - 1e-12
+            paper = paper_range_3sigma_m(d.range_m, f_px, B_m, d.disparity_3sigma_px)
+            ratio = d.range_3sigma_m / paper
             ratios.append(ratio)
-            print(f"pixel ({x:.0f}, {y:.0f}): range {d.range_m:.2f} m, 3-sigma {d.range_3sigma_m:.3f} m, "
-                  f"paper {paper_range_3sigma_m(d.range_m, f_px, B_m):.3f} m, ratio {ratio:.3f}")
+            print(f"pixel ({x:.0f}, {y:.0f}): range {d.range_m:.2f} m, 3-sigma {d.range_3sigma_m:.3f} m "
+                  f"({d.disparity_3sigma_px:.2f} px), paper {paper:.3f} m, ratio {ratio:.3f}")
             if x == 511.5 and y <= 640.0:
                 assert ratio == pytest.approx(1.0, abs=0.02)
     assert min(ratios) >= 0.9 and max(ratios) <= 1.05
     target = designate_stereo(L, R, target_pixel(L), advise=False)
     assert 9.0 < target.range_m < 10.5
-    assert target.range_3sigma_m == pytest.approx(0.4 * np.sqrt(2.0), abs=0.06)
+    assert target.range_3sigma_m == pytest.approx(
+        paper_range_3sigma_m(target.range_m, f_px, B_m, target.disparity_3sigma_px), rel=0.05)
+
+
+def test_the_template_shear_is_measured_on_oblique_ground_and_small_on_a_rock_face(sim_default) -> None:
+    """Level ground seen from the mast changes disparity by about B / H (0.2 m / 1.5 m = 0.13 px) per
+    image row; the target rock's face, turned to the camera, by much less. The shear widens the stated
+    disparity error accordingly."""
+    L, R = sim_default.left, sim_default.right
+    ground = [designate_stereo(L, R, (x, y), advise=False) for x, y in ((300.0, 700.0), (700.0, 800.0))]
+    for d in ground:
+        assert d.disparity_gradient_px_per_row is not None
+        assert 0.06 < d.disparity_gradient_px_per_row < 0.26, d.disparity_gradient_px_per_row
+        assert d.disparity_3sigma_px > DISPARITY_3SIGMA_PX
+    target = designate_stereo(L, R, target_pixel(L), advise=False)
+    assert target.disparity_gradient_px_per_row is not None
+    assert abs(target.disparity_gradient_px_per_row) < min(d.disparity_gradient_px_per_row for d in ground)
 
 
 def test_covariance_is_the_site_rotation_of_the_rover_covariance(sim_shadow) -> None:

@@ -55,10 +55,9 @@ def test_picks_on_the_downlinked_pair_lie_within_their_stated_3sigma(tmp_path: P
     print(f"\ndownlinked default pair: {n} designations ({refused} refused): {100 * np.mean(in_range):.1f} % "
           f"within the range 3-sigma, {100 * np.mean(in_ellipsoid):.1f} % inside the 3-sigma ellipsoid")
     assert n >= 250 and refused <= 30
-    # A true 3 sigma would hold about 97 %. Measured: 91-92 % within the range 3 sigma and 89.5-90 % inside
-    # the ellipsoid (on this commit's light and rocks; the commit before, over 90 %). The picks outside
-    # are soil picks whose stereo match is off by 2-4 px of disparity with a healthy score and margin
-    # over the second peak, passing the left-right check: the clast-strewn soil repeats at the
-    # template's scale. A shortfall of the ground tool, guarded here at its measured level.
-    assert np.mean(in_range) >= 0.90
-    assert np.mean(in_ellipsoid) >= 0.88
+    # A true 3 sigma holds about 97 %. Measured: 96.5 % within the range 3 sigma and 95.5 % inside the
+    # ellipsoid. Before the designation stated its template's shear between the views (oblique ground:
+    # the disparity changes across the template, ground/designate.py), 91-92 % and 89.5-90 %: soil picks
+    # beyond 10 m fell outside a quarter of the time, their matches off by 2-4 px of disparity.
+    assert np.mean(in_range) >= 0.93
+    assert np.mean(in_ellipsoid) >= 0.93
