@@ -266,7 +266,8 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
                      local_solar_time_h: float | None = None) -> Designation:
     """Designate from a left pixel with the right product: point stereo, triangulation, uncertainty.
 
-    The uncertainty is the paper's: `disparity_3sigma_px` of disparity error at 3 sigma, carried by the
+    The uncertainty is the paper's: `disparity_3sigma_px` of disparity error at 3 sigma (the budget; the
+    designation's own `disparity_3sigma_px` adds the shear below), carried by the
     right pixel through the triangulation's Jacobian to the 3 x 3 covariance (the pick fixes the left
     ray), so its line-of-sight part is the paper's R^2 / (f B) per pixel of disparity error (1.41 px:
     matching and calibration); across the ray, `POINTING_SIGMA_PX` of pointing knowledge. On top, the
@@ -331,8 +332,7 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
     p_rover = np.asarray(st.p_m, dtype=float)
     if (p_rover - lc.C) @ lc.A <= 0:
         raise DesignationError(f"stereo for {where} triangulates behind the camera")
-    gradient = _disparity_gradient_px_per_row(limg, lc, rimg, rc, px, params, d_max)
-    half = params.template_size_px // 2
+    gradient = _disparity_gradient_px_per_row(limg, lc, rimg, rc, px, float(st.disparity_px), params, d_max)
     shear_sigma = 0.0 if gradient is None else abs(gradient) * half / float(np.sqrt(3.0))
     sigma_d = float(np.hypot(disparity_3sigma_px / 3.0, shear_sigma))
     cov_rover = _stereo_covariance(lc, px, rc, np.asarray(st.right_xy, dtype=float), sigma_d, POINTING_SIGMA_PX)
@@ -355,25 +355,32 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
 
 
 def _disparity_gradient_px_per_row(limg: np.ndarray, lc: CameraModel, rimg: np.ndarray, rc: CameraModel,
-                                   px: np.ndarray, params: VttParams, d_max: float) -> float | None:
+                                   px: np.ndarray, disparity_px: float, params: VttParams,
+                                   d_max: float) -> float | None:
     """The disparity's change per image row across the pick's template: point stereo half a template
-    above and below it. None where a probe leaves the image or finds no match."""
+    above and below it, or on one side against the pick's own disparity where the other probe leaves
+    the image or finds no match (None when neither does). A range step within half a template (a rock's
+    edge) reads as a large gradient, and widens the stated error as it should."""
     half = params.template_size_px // 2
-    ds = []
+    found: dict[int, float] = {}
     for dy in (-half, half):
         q = (float(px[0]), float(px[1]) + dy)
         if not bool(lc.contains(np.array(q), margin_px=half + 0.5)[0]):
-            return None
+            continue
         try:
             m = point_stereo(limg, lc, rimg, rc, q, template_size_px=params.template_size_px,
                              epipolar_tolerance_px=params.epipolar_tolerance_px, disparity_min_px=0.0,
                              disparity_max_px=d_max)
         except TrackingError:
-            return None
-        if m.score < params.stereo_min:
-            return None
-        ds.append(float(m.disparity_px))
-    return (ds[1] - ds[0]) / (2.0 * half)
+            continue
+        if m.score >= params.stereo_min:
+            found[dy] = float(m.disparity_px)
+    if len(found) == 2:
+        return (found[half] - found[-half]) / (2.0 * half)
+    if len(found) == 1:
+        dy, d = next(iter(found.items()))
+        return (d - float(disparity_px)) / float(dy)
+    return None
 
 
 def _check_not_sky(limg: np.ndarray, px: np.ndarray, el_deg: float, where: str) -> None:

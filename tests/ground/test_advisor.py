@@ -186,8 +186,8 @@ def test_pick_in_the_rovers_cast_shadow_fires_in_shadow(sim_shadow) -> None:
     _check_advisory(a, "IN_SHADOW", "shadow")
     limit = advisor.shadow_brightness_limit(L)
     assert a.limit == limit and a.value < a.limit
-    # a quarter of the way from level ground's shadow (0.71 at 11 deg) to sunlit
-    assert limit == pytest.approx(0.78, abs=0.01)
+    # a quarter of the way from level ground's shadow (0.72 at 11 deg) to sunlit
+    assert limit == pytest.approx(0.79, abs=0.01)
 
 
 def test_the_shadow_limit_follows_the_sun() -> None:

@@ -120,6 +120,8 @@ def test_range_3sigma_matches_the_papers_formula(sim_default) -> None:
     assert 9.0 < target.range_m < 10.5
     assert target.range_3sigma_m == pytest.approx(
         paper_range_3sigma_m(target.range_m, f_px, B_m, target.disparity_3sigma_px), rel=0.05)
+    # the rock's face is turned to the camera: little shear, the paper's 0.4 m x 1.41 at its 10 m
+    assert target.range_3sigma_m == pytest.approx(0.4 * np.sqrt(2.0), abs=0.06)
 
 
 def test_the_template_shear_is_measured_on_oblique_ground_and_small_on_a_rock_face(sim_default) -> None:
@@ -135,6 +137,10 @@ def test_the_template_shear_is_measured_on_oblique_ground_and_small_on_a_rock_fa
     target = designate_stereo(L, R, target_pixel(L), advise=False)
     assert target.disparity_gradient_px_per_row is not None
     assert abs(target.disparity_gradient_px_per_row) < min(d.disparity_gradient_px_per_row for d in ground)
+    # near the bottom edge only the probe above fits: the gradient is taken against the pick itself
+    edge = designate_stereo(L, R, (600.0, float(L.image.shape[0] - 16)), advise=False)
+    assert edge.disparity_gradient_px_per_row is not None
+    assert 0.03 < edge.disparity_gradient_px_per_row < 0.3, edge.disparity_gradient_px_per_row
 
 
 def test_covariance_is_the_site_rotation_of_the_rover_covariance(sim_shadow) -> None:

@@ -20,7 +20,8 @@ from tracker.daylight import (
 def test_skylight_is_the_tables_global_flux_less_the_beam() -> None:
     beam = math.exp(-OPTICAL_DEPTH)
     assert SKYLIGHT_TO_BEAM == pytest.approx((NET_FLUX_TAU05_ZENITH0 / (1 - SURFACE_ALBEDO) - beam) / beam, abs=1e-3)
-    assert 0.4 < SKYLIGHT_TO_BEAM < 0.6
+    # the published figure: (0.810 / 0.9 - exp(-0.5)) / exp(-0.5)
+    assert SKYLIGHT_TO_BEAM == pytest.approx(0.484, abs=0.001)
 
 
 def test_a_level_face_sees_the_sky_only_and_a_face_turned_down_the_ground_only() -> None:
