@@ -11,8 +11,8 @@ import math
 import numpy as np
 
 # Diffuse skylight on the ground, in units of the direct beam at normal incidence, from Appelbaum and Flood
-# (1990, NASA TM-102299, "Solar radiation on Mars", eq. 16-17 and Table III, Pollack's multiple-scattering
-# net flux for a surface albedo of 0.1). At optical depth tau the beam reaching the ground is exp(-tau) of the
+# (NASA TM-102299, "Solar radiation on Mars", 1989; Solar Energy 1990; eq. 16-17 and Table III, Pollack's
+# multiple-scattering net flux for a surface albedo of 0.1). At optical depth tau the beam reaching the ground is exp(-tau) of the
 # top of the atmosphere and the global flux f / (1 - albedo) of it; the diffuse part is their difference.
 # MER's Gusev and Meridiani skies stood at tau 0.3-1.0; tau 0.5 is taken.
 OPTICAL_DEPTH = 0.5
@@ -41,8 +41,8 @@ def diffuse_irradiance(cos_tilt: np.ndarray, sun_elevation_deg: float, ground_al
     sky's and that reflected by the ground around it, for surfaces tilted from level by angles whose
     cosines are `cos_tilt` (1 facing up, 0 vertical, -1 facing down).
 
-    Appelbaum, Flood and Norambuena (1994, "Solar radiation on Mars: tracking photovoltaic array",
-    NASA TM-106700, eq. 3): an inclined surface receives the horizontal diffuse flux times
+    Appelbaum, Flood and Norambuena ("Solar radiation on Mars: tracking photovoltaic array", NASA
+    NTRS 19950004977, 1994; J. Propulsion and Power 12, 1996; eq. 3): an inclined surface receives the horizontal diffuse flux times
     cos^2(tilt / 2), the sky it sees, and the ground's albedo times the horizontal global flux times
     sin^2(tilt / 2), the ground it sees. A rock's flank facing away from the sun is lit by both halves.
     """

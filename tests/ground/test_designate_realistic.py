@@ -35,7 +35,7 @@ def test_picks_on_the_downlinked_pair_lie_within_their_stated_3sigma(tmp_path: P
     rocks = np.argwhere(inner >= OBJECT_TARGET) + 11
     picks = np.concatenate([ground[rng.choice(len(ground), 250, replace=False)],
                             rocks[rng.choice(len(rocks), 50, replace=False)]])
-    in_range, in_ellipsoid, refused = [], [], 0
+    in_range, in_ellipsoid, ranges, refused = [], [], [], 0
     for y, x in picks:
         px = np.array([float(x), float(y)])
         hit = renderer.first_hit_site(T, cam_true.C, cam_true.unproject(px))
@@ -51,9 +51,15 @@ def test_picks_on_the_downlinked_pair_lie_within_their_stated_3sigma(tmp_path: P
         true_range = float(np.linalg.norm(p_true - cam_true.C))
         in_range.append(abs(d.range_m - true_range) <= d.range_3sigma_m)
         in_ellipsoid.append(float(np.sqrt(e @ np.linalg.solve(d.cov_p_rover_m2, e))) <= 3.0)
+        ranges.append(true_range)
     n = len(in_range)
     print(f"\ndownlinked default pair: {n} designations ({refused} refused): {100 * np.mean(in_range):.1f} % "
           f"within the range 3-sigma, {100 * np.mean(in_ellipsoid):.1f} % inside the 3-sigma ellipsoid")
+    inside, far = np.array(in_ellipsoid), np.array(ranges)
+    for label, lo, hi in (("under 5 m", 0.0, 5.0), ("5-10 m", 5.0, 10.0), ("over 10 m", 10.0, np.inf)):
+        band = (far >= lo) & (far < hi)
+        if band.any():
+            print(f"  {label}: {int(band.sum())} picks, {100 * np.mean(~inside[band]):.0f} % outside the ellipsoid")
     assert n >= 250 and refused <= 30
     # A true 3 sigma holds about 97 %. Measured: 96.5 % within the range 3 sigma and 95.5 % inside the
     # ellipsoid. Before the designation stated its template's shear between the views (oblique ground:

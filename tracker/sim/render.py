@@ -30,6 +30,7 @@ from tracker.sim.scene import (
     OBJECT_TARGET,
     OBJECT_TERRAIN,
     Scene,
+    Soil,
     Sun,
 )
 from tracker.sim.texture import SurfaceTextures
@@ -46,9 +47,6 @@ EYES = ("LEFT", "RIGHT")
 
 # diffuse skylight on the ground (tracker/daylight.py: Appelbaum and Flood 1990)
 SKY_AMBIENT = SKYLIGHT_TO_BEAM
-# the ground's albedo for the light it reflects onto rocks, where a world gives no soil (the default
-# scene's soil)
-DEFAULT_GROUND_ALBEDO = 0.22
 # The sky's own radiance, in the same units: set so that the sky stands 2.36 times the ground's median, as
 # measured on the real sol-1900 Spirit product in data/mer/ (rows 0-150 of the sky, median 1719 DN,
 # against rows 320-1024 of the ground, 729 DN; sun 60 deg up, 25 deg off the view's azimuth), with the
@@ -549,10 +547,9 @@ class Renderer:
         """Sky and ground-reflected light (tracker.daylight.diffuse_irradiance) on surfaces whose
         upward normal components are `cos_tilt`, scaled to this sensor's skylight (float32)."""
         sun_el_deg = float(np.degrees(np.arcsin(np.clip(-sun_site[2], -1.0, 1.0))))
-        soil = getattr(self.scene, "soil", None)
-        ground_albedo = soil.albedo if soil is not None else DEFAULT_GROUND_ALBEDO
+        soil = getattr(self.scene, "soil", None) or Soil()  # a world from products gives none
         scale = self.sensor.ambient / SKYLIGHT_TO_BEAM
-        return (scale * diffuse_irradiance(cos_tilt, sun_el_deg, ground_albedo)).astype(np.float32)
+        return (scale * diffuse_irradiance(cos_tilt, sun_el_deg, soil.albedo)).astype(np.float32)
 
     def _rover_body_box(self) -> tuple[np.ndarray, np.ndarray]:
         if self._rover_static is None:

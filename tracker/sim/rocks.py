@@ -22,7 +22,8 @@ _SINK_M = 0.01
 # (each frame's view and sun): at the earlier 0.35-0.7 (no source) the domes' flanks turned from the sun
 # put 1.9-2.6 % of the ground under half its surroundings (real 0.05-0.24 %) and the band contrast at
 # 0.036-0.038 at 10 px (real 0.021-0.025, band up to 0.034) and 0.028-0.035 at 30 px (band up to 0.025);
-# at 0.2-0.45 they read 1.4-1.6 %, 0.027-0.032 and 0.025-0.026. No publication figure was at hand
+# at 0.2-0.45 they read 1.4-1.6 %, 0.027-0.032 and 0.025-0.026 (`python tests/sim/bench_rock_heights.py`
+# prints these and a flatter 0.15-0.35). No publication figure was at hand
 # (Golombek and Rapp 1997 fit heights against diameters at the Viking sites).
 EXPOSED_HEIGHT_FRACTION = (0.2, 0.45)
 
