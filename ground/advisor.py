@@ -161,13 +161,16 @@ def check_rock_boundary(d: Designation, left: NavcamProduct, right: NavcamProduc
             return None
         return float(st.disparity_px) if st.score >= params.stereo_min else None
 
+    # the pick's own match as point stereo found it, like the probes' (before the designation moved it
+    # back to the pick's row for its template's shear)
+    d_match = d.disparity_px - d.disparity_shear_correction_px
     steps = []
     for ang in np.linspace(0.0, np.pi, BOUNDARY_DIRECTIONS // 2, endpoint=False):
         v = BOUNDARY_RADIUS_PX * np.array([np.cos(ang), np.sin(ang)])
         a = disparity((d.pixel[0] + v[0], d.pixel[1] + v[1]))
         b = disparity((d.pixel[0] - v[0], d.pixel[1] - v[1]))
         if a is not None and b is not None:
-            steps.append(abs(a + b - 2.0 * d.disparity_px))
+            steps.append(abs(a + b - 2.0 * d_match))
     if not steps:
         return []
     step = max(steps)

@@ -20,7 +20,7 @@ from tracker.errors import CameraModelError, TrackingError, VttError
 from tracker.frames import azimuth_elevation
 from tracker.mast import NavcamMast
 from tracker.params import VttParams
-from tracker.stereo import DISPARITY_SIGMA3_PX, point_stereo, triangulate
+from tracker.stereo import DISPARITY_SIGMA3_PX, epipolar_curve, point_stereo, triangulate
 
 #: a pick this close to the horizon (site elevation, deg) whose centre patch shows only noise is sky
 SKY_CHECK_ELEVATION_DEG = -10.0
@@ -83,6 +83,9 @@ class Designation:
         matching and calibration budget with the template's shear between the views (stereo only)
     disparity_gradient_px_per_row : the disparity's change per image row across the template, measured
         half a template above and below the pick (None where a probe found no match)
+    disparity_shear_correction_px : what was added to the match's disparity to bring it back from its
+        template's texture-weighted row to the pick's (0 where the shear is not a ramp); `disparity_px`
+        includes it
     """
 
     pixel: tuple[float, float]
@@ -106,6 +109,7 @@ class Designation:
     in_image: bool = True
     disparity_3sigma_px: float | None = None
     disparity_gradient_px_per_row: float | None = None
+    disparity_shear_correction_px: float = 0.0
 
     @property
     def ellipsoid_3sigma_site(self) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +129,7 @@ class Designation:
             "disparity_px": self.disparity_px,
             "disparity_3sigma_px": self.disparity_3sigma_px,
             "disparity_gradient_px_per_row": self.disparity_gradient_px_per_row,
+            "disparity_shear_correction_px": self.disparity_shear_correction_px,
             "range_m": self.range_m,
             "range_3sigma_m": self.range_3sigma_m,
             "method": self.method,
@@ -272,11 +277,17 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
     ray), so its line-of-sight part is the paper's R^2 / (f B) per pixel of disparity error (1.41 px:
     matching and calibration); across the ray, `POINTING_SIGMA_PX` of pointing knowledge. On top, the
     template's shear between the views: where the disparity changes across the template (ground seen
-    obliquely: about B / H = 0.2 / 1.5 = 0.13 px per row on level ground), the match follows whichever
-    rows carry the texture, anywhere within half a template of the centre; uniform over that span, its
-    sigma is |gradient| * half / sqrt(3), about 0.8 px on level ground. Without it the stated 3 sigma
-    held 89.5 % of the picks on the downlinked default pair; with it, 95.5 %
-    (tests/ground/test_designate_realistic.py). Refuses (DesignationError) a pick outside the
+    obliquely: about B / H = 0.2 / 1.5 = 0.13 px per row on level ground, measured by point stereo half a
+    template above and below the pick), the NCC match lands on the disparity of the row where the
+    template's texture lies (`template_texture_rows`: rows weighted by their squared gradient along x),
+    not the pick's. Where the two probes and the match agree with such a ramp (the match within
+    `disparity_3sigma_px` of where it puts the texture's mean row), the disparity is moved back to the
+    pick's row (`disparity_shear_correction_px`) and the texture rows' spread times the gradient is added
+    to the error; otherwise (a range step, one probe) nothing is moved and the whole offset is error.
+    On the downlinked default pair the stated 3 sigma holds 97.2 % of the picks (95.5 % with the shear as
+    error only, 89.5 % without it), and the correction halves the matching error of ground picks on the
+    ideal pair (0.42 to 0.21 px rms; tests/ground/test_designate_realistic.py and test_designate.py).
+    The rover's own point stereo makes no such correction (`tracker.stereo`, as flown). Refuses (DesignationError) a pick outside the
     image or within half a template of its edge, a right product that is not the stereo partner, a pick
     without a stereo match (score below `params.stereo_min`, or a match that does not map back to the
     pick: the left-right check), and the sky or the far horizon (disparity under 2 px).
@@ -329,38 +340,57 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
             f"{where} has no reliable stereo match: its right match ({st.right_xy[0]:.1f}, {st.right_xy[1]:.1f}) "
             f"matches back to a left pixel {lr_px:.1f} px away (allowed {LEFT_RIGHT_TOLERANCE_PX} px); the true "
             f"match is probably outside the right image or hidden from the right camera")
-    p_rover = np.asarray(st.p_m, dtype=float)
+    if (np.asarray(st.p_m, dtype=float) - lc.C) @ lc.A <= 0:
+        raise DesignationError(f"stereo for {where} triangulates behind the camera")
+    probes = _disparity_probes(limg, lc, rimg, rc, px, params, d_max)
+    gradient = _disparity_gradient_px_per_row(probes, float(st.disparity_px), half)
+    shear_correction, shear_sigma = 0.0, 0.0
+    if gradient is not None:
+        row_mean, row_spread = template_texture_rows(limg, px, half)
+        # a ramp (both probes, and the match where the ramp puts its texture's mean row): the match's
+        # disparity moves back to the pick's row, and the spread of the rows stays as its error;
+        # anything else (a range step, a probe on other ground) keeps the whole offset as error
+        ramp_match = 0.5 * (probes.get(-half, np.nan) + probes.get(half, np.nan)) + gradient * row_mean
+        if abs(ramp_match - float(st.disparity_px)) <= disparity_3sigma_px:
+            shear_correction, shear_sigma = -gradient * row_mean, abs(gradient) * row_spread
+        else:
+            shear_sigma = abs(gradient) * float(np.hypot(row_mean, row_spread))
+    disparity = float(st.disparity_px) + shear_correction
+    right_xy = np.asarray(st.right_xy, dtype=float)
+    if shear_correction != 0.0:
+        curve = epipolar_curve(lc, px, rc, disparity_max_px=d_max)
+        right_xy = right_xy + curve.point_at(disparity) - curve.point_at(float(st.disparity_px))
+    try:
+        p_rover, _ = triangulate(lc, px, rc, right_xy)
+    except TrackingError as err:
+        raise DesignationError(f"stereo for {where} cannot be triangulated: {err}") from err
+    p_rover = np.asarray(p_rover, dtype=float)
     if (p_rover - lc.C) @ lc.A <= 0:
         raise DesignationError(f"stereo for {where} triangulates behind the camera")
-    gradient = _disparity_gradient_px_per_row(limg, lc, rimg, rc, px, float(st.disparity_px), params, d_max)
-    shear_sigma = 0.0 if gradient is None else abs(gradient) * half / float(np.sqrt(3.0))
     sigma_d = float(np.hypot(disparity_3sigma_px / 3.0, shear_sigma))
-    cov_rover = _stereo_covariance(lc, px, rc, np.asarray(st.right_xy, dtype=float), sigma_d, POINTING_SIGMA_PX)
+    cov_rover = _stereo_covariance(lc, px, rc, right_xy, sigma_d, POINTING_SIGMA_PX)
     R = left.T_site_rover.rotation
     cov_site = R @ cov_rover @ R.T
     rng = float(np.linalg.norm(p_rover - lc.C))
     caz, cel = _centering(p_rover, mast)
     d = Designation(
-        pixel=(float(px[0]), float(px[1])), right_pixel=(float(st.right_xy[0]), float(st.right_xy[1])),
-        stereo_score=float(st.score), disparity_px=float(st.disparity_px), range_m=rng,
+        pixel=(float(px[0]), float(px[1])), right_pixel=(float(right_xy[0]), float(right_xy[1])),
+        stereo_score=float(st.score), disparity_px=disparity, range_m=rng,
         range_3sigma_m=_line_of_sight_3sigma(cov_rover, p_rover, lc.C), p_rover_m=p_rover,
         p_site_m=left.T_site_rover.apply(p_rover), cov_p_rover_m2=cov_rover, cov_p_site_m2=cov_site,
         method="stereo", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
         centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path),
         stereo_second_score=float(st.second_score), disparity_3sigma_px=3.0 * sigma_d,
-        disparity_gradient_px_per_row=gradient)
+        disparity_gradient_px_per_row=gradient, disparity_shear_correction_px=shear_correction)
     if advise:
         d.advisories = advise_designation(d, left, right, params=params, local_solar_time_h=local_solar_time_h)
     return d
 
 
-def _disparity_gradient_px_per_row(limg: np.ndarray, lc: CameraModel, rimg: np.ndarray, rc: CameraModel,
-                                   px: np.ndarray, disparity_px: float, params: VttParams,
-                                   d_max: float) -> float | None:
-    """The disparity's change per image row across the pick's template: point stereo half a template
-    above and below it, or on one side against the pick's own disparity where the other probe leaves
-    the image or finds no match (None when neither does). A range step within half a template (a rock's
-    edge) reads as a large gradient, and widens the stated error as it should."""
+def _disparity_probes(limg: np.ndarray, lc: CameraModel, rimg: np.ndarray, rc: CameraModel, px: np.ndarray,
+                      params: VttParams, d_max: float) -> dict[int, float]:
+    """Point stereo half a template above (-half) and below (+half) the pick: {row offset: disparity}
+    for each probe that stays in the image and finds a match over `params.stereo_min`."""
     half = params.template_size_px // 2
     found: dict[int, float] = {}
     for dy in (-half, half):
@@ -375,12 +405,37 @@ def _disparity_gradient_px_per_row(limg: np.ndarray, lc: CameraModel, rimg: np.n
             continue
         if m.score >= params.stereo_min:
             found[dy] = float(m.disparity_px)
-    if len(found) == 2:
-        return (found[half] - found[-half]) / (2.0 * half)
-    if len(found) == 1:
-        dy, d = next(iter(found.items()))
+    return found
+
+
+def _disparity_gradient_px_per_row(probes: dict[int, float], disparity_px: float, half: int) -> float | None:
+    """The disparity's change per image row across the pick's template: between the two probes, or on
+    one side against the pick's own disparity where the other probe left the image or found no match
+    (None when neither did). A range step within half a template (a rock's edge) reads as a large
+    gradient, and widens the stated error as it should."""
+    if len(probes) == 2:
+        return (probes[half] - probes[-half]) / (2.0 * half)
+    if len(probes) == 1:
+        dy, d = next(iter(probes.items()))
         return (d - float(disparity_px)) / float(dy)
     return None
+
+
+def template_texture_rows(image: np.ndarray, px: np.ndarray, half: int) -> tuple[float, float]:
+    """Where a template's matching weight lies across its rows: the weighted mean row offset from the
+    centre and the weighted spread about it (rows), each row weighted by its squared gradient along x
+    (the epipolar direction, nearly horizontal for the Navcam pair). An NCC match localizes by those
+    gradients, so on a template whose disparity changes by `g` per row it lands on the disparity of
+    that mean row, off the centre's by g * mean, uncertain by about g * spread."""
+    x, y = int(round(float(px[0]))), int(round(float(px[1])))
+    patch = np.asarray(image[y - half:y + half + 1, x - half - 1:x + half + 2], dtype=float)
+    gx = 0.5 * (patch[:, 2:] - patch[:, :-2])
+    w = np.einsum("ij,ij->i", gx, gx)
+    if patch.shape != (2 * half + 1, 2 * half + 3) or float(w.sum()) <= 0.0:
+        return 0.0, half / float(np.sqrt(3.0))
+    k = np.arange(-half, half + 1, dtype=float)
+    mean = float(w @ k / w.sum())
+    return mean, float(np.sqrt(w @ (k - mean) ** 2 / w.sum()))
 
 
 def _check_not_sky(limg: np.ndarray, px: np.ndarray, el_deg: float, where: str) -> None:

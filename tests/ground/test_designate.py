@@ -21,11 +21,13 @@ from ground.designate import (
     designate_point,
     designate_stereo,
     paper_range_3sigma_m,
+    template_texture_rows,
 )
 from ground.scene_products import target_pixel
 from tracker.frames import Pose
 from tracker.mast import NavcamMast
 from tracker.sim.scene import OBJECT_SKY, OBJECT_TARGET, OBJECT_TERRAIN
+from tracker.stereo import epipolar_curve
 
 IMAGE_ADVISORIES = {"ROCK_BOUNDARY", "IN_SHADOW", "LOW_TEXTURE", "AMBIGUOUS_PEAK"}
 
@@ -141,6 +143,52 @@ def test_the_template_shear_is_measured_on_oblique_ground_and_small_on_a_rock_fa
     edge = designate_stereo(L, R, (600.0, float(L.image.shape[0] - 16)), advise=False)
     assert edge.disparity_gradient_px_per_row is not None
     assert 0.03 < edge.disparity_gradient_px_per_row < 0.3, edge.disparity_gradient_px_per_row
+
+
+def test_template_texture_rows_weighs_rows_by_their_gradient_along_x() -> None:
+    """Uniform texture: mean row 0, spread near a uniform's over 21 rows (6.06); texture in the top
+    five rows only: the mean row lies among them (about -8) with a spread under 2 rows."""
+    rng = np.random.default_rng(3)
+    image = np.full((101, 101), 1000.0)
+    image[30:71, 30:71] += 50.0 * rng.standard_normal((41, 41))
+    mean, spread = template_texture_rows(image, np.array([50.0, 50.0]), 10)
+    assert abs(mean) < 1.0 and 5.0 < spread < 7.0
+    top = np.full((101, 101), 1000.0)
+    top[40:45, 30:71] += 50.0 * rng.standard_normal((5, 41))
+    mean, spread = template_texture_rows(top, np.array([50.0, 50.0]), 10)
+    assert -9.5 < mean < -6.5 and spread < 2.0
+    flat = np.full((101, 101), 1000.0)
+    assert template_texture_rows(flat, np.array([50.0, 50.0]), 10) == (0.0, pytest.approx(10 / np.sqrt(3.0)))
+
+
+def test_the_shear_correction_brings_ground_picks_nearer_the_truth(sim_default) -> None:
+    """On oblique ground the match lands on the disparity of its template's texture-weighted mean row;
+    moved back to the pick's row, the right pixel lies nearer the true point's projection than the raw
+    point-stereo match (ideal pair: the flight models are the true cameras)."""
+    L, R = sim_default.left, sim_default.right
+    ids, rng_m = sim_default.truth.object_id, sim_default.truth.range_m
+    rng = np.random.default_rng(4)
+    ground = np.argwhere(ids[520:1000, 30:-30] == OBJECT_TERRAIN) + [520, 30]
+    raw, corrected, moved = [], [], 0
+    for y, x in ground[rng.choice(len(ground), 60, replace=False)]:
+        px = np.array([float(x), float(y)])
+        try:
+            d = designate_stereo(L, R, (px[0], px[1]), advise=False)
+        except DesignationError:
+            continue
+        p_true = L.camera.C + float(rng_m[y, x]) * L.camera.unproject(px)
+        true_right = R.camera.project(p_true[None])[0][0]
+        assert d.right_pixel is not None and d.disparity_px is not None
+        curve = epipolar_curve(L.camera, px, R.camera, disparity_max_px=d.disparity_px + 5.0)
+        raw_right = (np.asarray(d.right_pixel) - curve.point_at(d.disparity_px)
+                     + curve.point_at(d.disparity_px - d.disparity_shear_correction_px))
+        raw.append(float(np.linalg.norm(raw_right - true_right)))
+        corrected.append(float(np.linalg.norm(np.asarray(d.right_pixel) - true_right)))
+        moved += d.disparity_shear_correction_px != 0.0
+    raw_rms, corr_rms = float(np.sqrt(np.mean(np.square(raw)))), float(np.sqrt(np.mean(np.square(corrected))))
+    print(f"\n{len(raw)} ground picks ({moved} corrected): raw match {raw_rms:.2f} px rms, corrected {corr_rms:.2f} px")
+    assert len(raw) >= 50 and moved >= 0.8 * len(raw)
+    assert corr_rms < 0.8 * raw_rms
 
 
 def test_covariance_is_the_site_rotation_of_the_rover_covariance(sim_shadow) -> None:
