@@ -1,7 +1,8 @@
 """Target designation: a left-Navcam pick becomes a 3D target with its 3-sigma uncertainty.
 
 Uses the tracker's own point stereo (`tracker.stereo.point_stereo`), so the planner sees the range the
-rover will compute. Also the paper's other two designation forms (a rover-frame or site-frame point)
+rover will compute, less one correction the rover does not make: on ground that shears between the
+views the match is moved back to the pick's row (`designate_stereo`; the move is reported). Also the paper's other two designation forms (a rover-frame or site-frame point)
 and the conversions between all three, and the left-only fallbacks (given range, ground plane).
 """
 

@@ -2,8 +2,9 @@
 
 Like for like: for each real product the scene's rover, at its start, looks down at the product's
 site-frame elevation with the sun where the product's label has it relative to the view (its
-SOLAR_AZIMUTH less the view's azimuth, and its SOLAR_ELEVATION), through the scene's error sources and
-downlink compression; both images are measured on the same rows.
+SOLAR_AZIMUTH less the view's azimuth, and its SOLAR_ELEVATION) and under the sky's optical depth
+of that sol (`REAL_OPTICAL_DEPTH`), through the scene's error sources and downlink compression; both
+images are measured on the same rows.
 """
 
 from __future__ import annotations
@@ -23,6 +24,13 @@ from tracker.errors import ProductError
 REAL_GROUND_ROWS = {
     "2n292280938effb100p0703l0m1.img": (0, 600),
     "2n295043924fflb1dnp1979l0m1.img": (320, 1024),
+}
+#: the dust's optical depth over Gusev on each product's sol, from JPL's MER mission status reports
+#: (Spirit updates, 2009): "tau remains elevated at 1.19" as of sol 1864, the nearest report before sol
+#: 1869 (sols 1865-1871 give none); "tau is at 0.821" as of sol 1899, one sol before sol 1900
+REAL_OPTICAL_DEPTH = {
+    "2n292280938effb100p0703l0m1.img": 1.19,
+    "2n295043924fflb1dnp1979l0m1.img": 0.821,
 }
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "mer"
 #: the rendered statistic must lie within these bands of the real products' range (min..max over the
@@ -113,7 +121,8 @@ def rendered_stats(scene_name: str, *, seed: int = 0, data_dir: Path = DEFAULT_D
         sun = sun_az_el_deg(product)
         if view is None or sun is None:
             raise ProductError(f"{data_dir / name}: the label gives no site-frame view or sun direction")
-        rig.renderer.set_sun(Sun(azimuth_deg=(yaw_deg + sun[0] - view[0]) % 360.0, elevation_deg=sun[1]))
+        rig.renderer.set_sun(Sun(azimuth_deg=(yaw_deg + sun[0] - view[0]) % 360.0, elevation_deg=sun[1],
+                                 optical_depth=REAL_OPTICAL_DEPTH[name]))
         left, _ = rig.render_pair(scene.rover_start, 0.0, float(np.radians(view[1])), downlink=True)
         mask = left.truth.object_id >= 0
         mask[:r0] = False

@@ -10,7 +10,7 @@ from typing import Any
 def simulator_sources(scene_name: str = "default") -> list[dict[str, str]]:
     """Rows {source, value, from, why} for the scene's error sources and the renderer's light and
     texture, values read from the code (not restated by hand)."""
-    from tracker.daylight import SKYLIGHT_TO_BEAM
+    from tracker.daylight import OPTICAL_DEPTH, SKYLIGHT_TO_BEAM
     from tracker.sim import rocks, texture
     from tracker.sim.render import SKY_RADIANCE, SensorModel
     from tracker.sim.scene import load_scene
@@ -32,14 +32,16 @@ def simulator_sources(scene_name: str = "default") -> list[dict[str, str]]:
         ("auto exposure", f"brightest {100 - sensor.percentile:g} % of the frame at {sensor.target_dn:g} DN",
          "the real labels: AUTO_EXPOSURE_DATA_CUT 2000, PERCENT 5, PIXEL_FRACTION 1.0 (measured 1689, 1822 DN)",
          "was 3500 DN of the ground alone: twice the real signal, so noise mattered half as much"),
-        ("skylight in shadows", f"{SKYLIGHT_TO_BEAM:g} of the direct beam",
-         "Appelbaum and Flood 1990, Table III at optical depth 0.5", "was 0.12: shadows and rock flanks 3-4 "
-         "times too dark, templates too contrasty, NCC above the flight's"),
+        ("skylight in shadows", f"{SKYLIGHT_TO_BEAM:g} of the direct beam at the default optical depth "
+         f"{OPTICAL_DEPTH:g} (a scene's sun.optical_depth sets its own)",
+         "Appelbaum and Flood 1990, Table III (0.88 at tau 0.8, 1.57 at 1.2)", "was 0.12: shadows and rock "
+         "flanks 3-4 times too dark, templates too contrasty, NCC above the flight's"),
         ("light on tilted faces", "the sky's share (1 + cos tilt) / 2 and the sunlit ground's (1 - cos tilt) / 2",
          "Appelbaum, Flood and Norambuena 1994, eq. 3", "a rock's flank turned from the sun is lit by the sky "
          "and the ground around it"),
-        ("sky brightness", f"radiance {SKY_RADIANCE:g} (2.36 times the ground)",
-         "measured on the real sol-1900 frame", "a bright sky edge, which stereo and the designation refuse"),
+        ("sky brightness", f"radiance {SKY_RADIANCE:g} at the default optical depth: a uniform sky that "
+         "gives the skylight", "checked on the real sol-1900 frame at its sol's tau 0.82: sky 2.36 times the "
+         "ground, rendered 2.39", "a bright sky edge, which stereo and the designation refuse"),
         ("clasts", f"{texture.PEBBLES_PER_M2:g} per m2, radius {1000 * texture.PEBBLE_RADIUS_M[0]:g}-"
          f"{1000 * texture.PEBBLE_RADIUS_M[1]:g} mm, shaded through their slopes",
          "the real products' salient blob count and 1-3 px contrast (vtt texture-stats)",

@@ -52,13 +52,13 @@ def _rows() -> dict[str, Comparison]:
     return {c.name: c for c in compare("default")}
 
 
-HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "contrast_10px", "bright_dark_ratio", "pebbles_per_kpx",
-           "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
-# measured shortfall (issue 12), each product's view and sun rendered like for like: the rendered views
-# keep a little too much contrast at 30 px (0.025-0.026 against 0.015-0.018, band up to 0.025) and too
-# many pixels darker than half their surroundings (1.4-1.6 % against 0.05-0.24 %): the rocks' flanks
-# turned from the sun (tracker/sim/rocks.py EXPOSED_HEIGHT_FRACTION)
-SHORT = ("contrast_30px", "dark_fraction")
+HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "contrast_10px", "contrast_30px", "bright_dark_ratio",
+           "pebbles_per_kpx", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
+# measured shortfall (issue 12), each product's view, sun and sky (its sol's optical depth) rendered like
+# for like: too many pixels darker than half their surroundings (0.75-0.78 % against 0.05-0.24 %, band up
+# to 0.38 %): the rocks' flanks turned from the sun. Under the default sky (tau 0.5, not the sols' 1.19 and
+# 0.82) it was 1.4-1.6 %, and the 30 px contrast was outside its band too (0.025-0.026)
+SHORT = ("dark_fraction",)
 
 
 @pytest.mark.slow

@@ -2,7 +2,7 @@
 nothing). Each line is a figure quoted in tracker/sim/render.py, ground/advisor.py or the README:
 
 - auto exposure: the 95th percentile of each real frame (the labels command AUTO_EXPOSURE_DATA_CUT 2000
-  over the whole frame) against the rendered frame in the same view and sun;
+  over the whole frame) against the rendered frame in the same view, sun and sky (its sol's optical depth);
 - the sky over the ground (median DN) on the sol-1900 frame, rows 0-150 against 320-1024, against the
   rendered frame in that view and sun;
 - shadow_fault's initial pair (06:45, sun 11 deg up): the brightness of shadowed and of sunlit ground
@@ -27,7 +27,7 @@ from ground import advisor  # noqa: E402
 from ground.advisor import sun_az_el_deg, sunlit_reference_dn  # noqa: E402
 from ground.products import read_product  # noqa: E402
 from ground.scene_products import scene_initial_pair  # noqa: E402
-from ground.texture_cli import DEFAULT_DATA_DIR, REAL_GROUND_ROWS  # noqa: E402
+from ground.texture_cli import DEFAULT_DATA_DIR, REAL_GROUND_ROWS, REAL_OPTICAL_DEPTH  # noqa: E402
 from tracker.sim.render import OBJECT_SKY, OBJECT_TERRAIN  # noqa: E402
 from tracker.sim.rig import SimRig  # noqa: E402
 from tracker.sim.scene import Sun, load_scene  # noqa: E402
@@ -43,7 +43,8 @@ def main() -> int:
         product = read_product(DEFAULT_DATA_DIR / name)
         view, sun = product.instrument_az_el_deg["site"], sun_az_el_deg(product)
         assert sun is not None
-        rig.renderer.set_sun(Sun(azimuth_deg=(sun[0] - view[0]) % 360.0, elevation_deg=sun[1]))
+        rig.renderer.set_sun(Sun(azimuth_deg=(sun[0] - view[0]) % 360.0, elevation_deg=sun[1],
+                                 optical_depth=REAL_OPTICAL_DEPTH[name]))
         left, _ = rig.render_pair(scene.rover_start, 0.0, float(np.radians(view[1])), downlink=True)
         real = product.image.astype(float)
         print(f"  {name}: real {np.percentile(real, 95):.0f}, rendered {np.percentile(left.image, 95):.0f}")

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
 import trimesh
 
-from tracker.daylight import level_shadow_brightness_ratio
+from tracker.daylight import level_shadow_brightness_ratio, skylight_to_beam
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
 from tracker.sim.render import Renderer, benchmark_render, look_at_target
@@ -242,8 +244,14 @@ def test_cast_shadows_fall_on_the_anti_sun_side_of_rocks(shadow_renderer, shadow
     assert checked >= 1
 
 
-def test_rover_shadow_lands_on_the_ground_on_the_anti_sun_side(shadow_renderer, shadow_scene) -> None:
+@pytest.mark.parametrize("optical_depth", [None, 1.2])
+def test_rover_shadow_lands_on_the_ground_on_the_anti_sun_side(shadow_scene, optical_depth) -> None:
+    """The rover's shadow at 06:45, lit by the sky alone: under the scene's sky and under a dusty one
+    (tau 1.2, where the skylight is 1.57 of the beam against 0.48), each at its predicted share."""
     scene = shadow_scene
+    if optical_depth is not None:
+        scene = dataclasses.replace(scene, sun=dataclasses.replace(scene.sun, optical_depth=optical_depth))
+    shadow_renderer = Renderer(scene)
     T = scene.rover_start
     sun = scene.sun.direction_site()
     away = -sun[:2] / np.linalg.norm(sun[:2])
@@ -273,9 +281,9 @@ def test_rover_shadow_lands_on_the_ground_on_the_anti_sun_side(shadow_renderer, 
     assert results["shadow"][0] and not results["lit"][0]
     # radiance in the shadow is sky light only: about its share of level ground's light at this sun
     # (0.71 at 11 deg, tracker.daylight), within the ground's own slope and texture
-    expected = level_shadow_brightness_ratio(scene.sun.elevation_deg)
+    expected = level_shadow_brightness_ratio(scene.sun.elevation_deg, skylight_to_beam(scene.sun.optical_depth))
     assert results["shadow"][1] < (expected + 0.1) * results["lit"][1]
-    assert results["shadow"][1] > 0.4 * results["lit"][1]
+    assert results["shadow"][1] > (expected - 0.3) * results["lit"][1]
 
 
 def test_bad_subframes_are_refused(default_renderer, default_scene) -> None:

@@ -9,6 +9,7 @@ import pytest
 import trimesh
 import yaml
 
+from tracker.daylight import OPTICAL_DEPTH
 from tracker.errors import SceneError
 from tracker.frames import azimuth_elevation, ypr_from_rotation
 from tracker.sim.scene import OBJECT_FIRST_ROCK, OBJECT_TARGET, Sun, build_scene, list_scenes, load_scene
@@ -186,6 +187,20 @@ def test_with_local_solar_time_moves_only_the_sun(default_scene) -> None:
         default_scene.with_local_solar_time(23.0)
 
 
+def test_the_sky_s_optical_depth_is_read_and_kept_as_the_sun_moves(tmp_path: Path) -> None:
+    data = _minimal()
+    data["sun"] = {"local_solar_time_h": 11.0, "optical_depth": 1.19}
+    path = tmp_path / "dusty.yaml"
+    path.write_text(yaml.safe_dump(data))
+    s = load_scene(path)
+    assert s.sun.optical_depth == pytest.approx(1.19)
+    assert s.with_local_solar_time(14.0).sun.optical_depth == pytest.approx(1.19)
+    assert s.sun.to_dict()["optical_depth"] == pytest.approx(1.19)
+    del data["sun"]["optical_depth"]
+    path.write_text(yaml.safe_dump(data))
+    assert load_scene(path).sun.optical_depth == pytest.approx(OPTICAL_DEPTH)
+
+
 def test_shipped_scene_files_parse_as_yaml_mappings() -> None:
     for path in SCENE_DIR.glob("*.yaml"):
         assert isinstance(yaml.safe_load(path.read_text()), dict), path
@@ -223,6 +238,7 @@ def test_missing_scene_file_is_refused(tmp_path: Path) -> None:
          r"target\.position_m .* not inside the terrain"),
         (lambda d: d.update(sun={"local_solar_time_h": 2.0}), r"sun\.local_solar_time_h .* below the horizon"),
         (lambda d: d.update(sun={"elevation_deg": 30.0}), r"missing field sun\.azimuth_deg"),
+        (lambda d: d.update(sun={"optical_depth": 9.0}), r"sun\.optical_depth = 9\.0 is out of range; allowed \[0\.1, 6\.0\]"),
         (lambda d: d.update(rocks=[1, 2]), r"field rocks must be a mapping"),
         (lambda d: d["rocks"].update(keep_out=[{"center_m": [1, 1]}]), r"missing field rocks\.keep_out\[0\]\.radius_m"),
         (lambda d: d.update(slip={"along": -0.1}), r"slip\.along = -0\.1 is out of range; allowed \[0\.0, 1\.0\]"),

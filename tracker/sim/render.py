@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 from tracker.camera import CameraModel
-from tracker.daylight import SKYLIGHT_TO_BEAM, diffuse_irradiance
+from tracker.daylight import SKYLIGHT_TO_BEAM, diffuse_irradiance, skylight_to_beam
 from tracker.detector import NAVCAM_GAIN_E_PER_DN, NAVCAM_MAX_DN, NAVCAM_READ_NOISE_E
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
@@ -47,12 +47,15 @@ EYES = ("LEFT", "RIGHT")
 
 # diffuse skylight on the ground (tracker/daylight.py: Appelbaum and Flood 1990)
 SKY_AMBIENT = SKYLIGHT_TO_BEAM
-# The sky's own radiance, in the same units: set so that the sky stands 2.36 times the ground's median, as
-# measured on the real sol-1900 Spirit product in data/mer/ (rows 0-150 of the sky, median 1719 DN,
-# against rows 320-1024 of the ground, 729 DN; sun 60 deg up, 25 deg off the view's azimuth), with the
-# default scene rendered in that view and sun (0.30 gave 1.07; `python tests/sim/bench_light.py` prints
-# both). One flat value: the real sky brightens toward the sun and the horizon.
-SKY_RADIANCE = 0.68
+# The sky's own radiance, in the same units, under the default sky: that of a uniform sky which puts the
+# skylight on level ground (a Lambertian sky of radiance L gives pi L; these units drop the pi), scaled
+# with the scene's skylight. Checked on the real sol-1900 Spirit product in data/mer/ (rows 0-150 of the
+# sky, median 1719 DN, against rows 320-1024 of the ground, 729 DN: 2.36; sun 60 deg up, 25 deg off the
+# view's azimuth, tau 0.82), with the default scene rendered in that view, sun and sky
+# (`python tests/sim/bench_light.py` prints both). Before the skylight followed the sol's optical
+# depth, a hand-set 0.68 at tau 0.5 stood in for it. The real sky brightens toward the sun and the
+# horizon; this one is flat.
+SKY_RADIANCE = SKYLIGHT_TO_BEAM
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,7 @@ class SensorModel:
         and 1822 DN.
     gain_e_per_dn, read_noise_e : shot noise from the electron count, plus read noise
     max_dn : 12-bit ceiling; sky_radiance : flat radiance of sky pixels; ambient : sky light on the ground
+        (both for the default sky, `tracker.daylight.OPTICAL_DEPTH`; the renderer scales them to the scene's)
     rover_albedo : flat albedo of the rover's own body where the cameras see it
     dn_per_radiance_per_ms : converts the exposure scale into an exposure time for the labels
     """
@@ -468,7 +472,7 @@ class Renderer:
         ids = np.full(n, OBJECT_SKY, dtype=np.int32)
         rng_m = np.full(n, np.nan, dtype=np.float32)
         shadow = np.zeros(n, dtype=bool)
-        radiance = np.full(n, self.sensor.sky_radiance, dtype=np.float32)
+        radiance = np.full(n, self.sensor.sky_radiance * self._sky_scale(), dtype=np.float32)
         on_rover = (tri_r >= 0) & (t_r < t)
         on_world = (tri >= 0) & ~on_rover
         sun_site = self.scene.sun.direction_site()
@@ -482,7 +486,7 @@ class Renderer:
             sun_rover = T.rotation.T @ sun_site
             cos_i = np.maximum(_dot(nr, sun_rover), 0.0)
             shadow[r] = cos_i <= 0
-            radiance[r] = self.sensor.rover_albedo * (cos_i + self.sensor.ambient)
+            radiance[r] = self.sensor.rover_albedo * (cos_i + self.sensor.ambient * self._sky_scale())
         if not np.any(on_world):
             return radiance, ids, rng_m, shadow
         k = np.flatnonzero(on_world)
@@ -545,11 +549,18 @@ class Renderer:
 
     def _diffuse(self, cos_tilt: np.ndarray, sun_site: np.ndarray) -> np.ndarray:
         """Sky and ground-reflected light (tracker.daylight.diffuse_irradiance) on surfaces whose
-        upward normal components are `cos_tilt`, scaled to this sensor's skylight (float32)."""
+        upward normal components are `cos_tilt`, under the scene's sky, scaled by this sensor's
+        skylight against the default sky's (float32)."""
         sun_el_deg = float(np.degrees(np.arcsin(np.clip(-sun_site[2], -1.0, 1.0))))
         soil = getattr(self.scene, "soil", None) or Soil()  # a world from products gives none
         scale = self.sensor.ambient / SKYLIGHT_TO_BEAM
-        return (scale * diffuse_irradiance(cos_tilt, sun_el_deg, soil.albedo)).astype(np.float32)
+        skylight = skylight_to_beam(self.scene.sun.optical_depth)
+        return (scale * diffuse_irradiance(cos_tilt, sun_el_deg, soil.albedo, skylight)).astype(np.float32)
+
+    def _sky_scale(self) -> float:
+        """The scene's skylight over the default sky's: the sky's radiance and the rover body's ambient
+        light follow the diffuse light (`SensorModel` gives both for the default sky)."""
+        return skylight_to_beam(self.scene.sun.optical_depth) / SKYLIGHT_TO_BEAM
 
     def _rover_body_box(self) -> tuple[np.ndarray, np.ndarray]:
         if self._rover_static is None:

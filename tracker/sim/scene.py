@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from tracker.daylight import NET_FLUX_ZENITH0_TABLE, OPTICAL_DEPTH
 from tracker.errors import SceneError
 from tracker.frames import Pose, direction_from_azimuth_elevation
 from tracker.safe_yaml import YamlRefusedError, load_yaml_file
@@ -42,6 +43,8 @@ class Sun:
 
     local_solar_time_h, latitude_deg, solar_longitude_deg : where the angles came from (None when the
     scene gave azimuth/elevation directly).
+    optical_depth : the dust's visible optical depth tau: how much of the light is the sky's
+        (`tracker.daylight.skylight_to_beam`)
     """
 
     azimuth_deg: float
@@ -49,9 +52,11 @@ class Sun:
     local_solar_time_h: float | None = None
     latitude_deg: float | None = None
     solar_longitude_deg: float | None = None
+    optical_depth: float = OPTICAL_DEPTH
 
     @staticmethod
-    def from_solar_time(local_solar_time_h: float, latitude_deg: float, solar_longitude_deg: float = 0.0) -> Sun:
+    def from_solar_time(local_solar_time_h: float, latitude_deg: float, solar_longitude_deg: float = 0.0, *,
+                        optical_depth: float = OPTICAL_DEPTH) -> Sun:
         """Sun position for a local true solar time (hours, 12 = noon) at a latitude on Mars.
 
         Declination from the solar longitude Ls: sin(dec) = sin(25.19 deg) sin(Ls).
@@ -65,7 +70,7 @@ class Sun:
                         np.cos(lat) * np.sin(dec) - np.sin(lat) * np.cos(dec) * np.cos(hour))
         return Sun(azimuth_deg=float(np.degrees(az) % 360.0), elevation_deg=float(np.degrees(el)),
                    local_solar_time_h=float(local_solar_time_h), latitude_deg=float(latitude_deg),
-                   solar_longitude_deg=float(solar_longitude_deg))
+                   solar_longitude_deg=float(solar_longitude_deg), optical_depth=float(optical_depth))
 
     def direction_site(self) -> np.ndarray:
         """Unit vector (3,) from the ground toward the sun, site frame (+Z down)."""
@@ -74,7 +79,7 @@ class Sun:
     def to_dict(self) -> dict[str, Any]:
         return {"azimuth_deg": self.azimuth_deg, "elevation_deg": self.elevation_deg,
                 "local_solar_time_h": self.local_solar_time_h, "latitude_deg": self.latitude_deg,
-                "solar_longitude_deg": self.solar_longitude_deg}
+                "solar_longitude_deg": self.solar_longitude_deg, "optical_depth": self.optical_depth}
 
 
 @dataclass(frozen=True)
@@ -168,7 +173,7 @@ class Scene:
         """The same scene with the sun moved to another local true solar time (same latitude and Ls)."""
         lat = self.sun.latitude_deg if self.sun.latitude_deg is not None else -14.6
         ls = self.sun.solar_longitude_deg if self.sun.solar_longitude_deg is not None else 0.0
-        sun = Sun.from_solar_time(float(local_solar_time_h), lat, ls)
+        sun = Sun.from_solar_time(float(local_solar_time_h), lat, ls, optical_depth=self.sun.optical_depth)
         if sun.elevation_deg < 0.5:
             raise SceneError(f"local solar time {local_solar_time_h} h puts the sun below the horizon at latitude "
                              f"{lat} deg (elevation {sun.elevation_deg:.1f} deg); allowed: daytime with elevation >= 0.5 deg")
@@ -333,7 +338,7 @@ _ROCKS = ("count", "far_count", "size_range_m", "size_exponent", "corridor_half_
           "corridor_max_size_m", "keep_out")
 _TARGET = ("position_m", "size_m", "height_m", "clearance_m", "albedo", "lookalike_offset_m")
 _ROVER = ("position_m", "yaw_deg", "clearance_m")
-_SUN = ("local_solar_time_h", "latitude_deg", "solar_longitude_deg", "azimuth_deg", "elevation_deg")
+_SUN = ("local_solar_time_h", "latitude_deg", "solar_longitude_deg", "azimuth_deg", "elevation_deg", "optical_depth")
 _SOIL = ("albedo", "texture_contrast")
 _SLIP = ("along", "across", "slope_growth_per_deg", "noise", "yaw_drift_deg_per_m")
 #: the allowed range of each `slip:` field of a scene file (defaults: `SlipParams()`)
@@ -457,13 +462,14 @@ def build_scene(data: Any, *, source: str = "<scene>", default_name: str = "scen
                              f"y {spec.origin_xy_m[1]:.1f}..{spec.origin_xy_m[1] + size_m:.1f} m, 2 m margin)")
 
     sn = top.sub("sun", _SUN)
+    tau = sn.number("optical_depth", OPTICAL_DEPTH, NET_FLUX_ZENITH0_TABLE[0][0], NET_FLUX_ZENITH0_TABLE[-1][0])
     if sn.has("azimuth_deg") or sn.has("elevation_deg"):
         sun = Sun(azimuth_deg=sn.number("azimuth_deg", None, -360.0, 360.0) % 360.0,
-                  elevation_deg=sn.number("elevation_deg", None, 0.5, 90.0))
+                  elevation_deg=sn.number("elevation_deg", None, 0.5, 90.0), optical_depth=tau)
     else:
         sun = Sun.from_solar_time(sn.number("local_solar_time_h", 12.0, 0.0, 24.0),
                                   sn.number("latitude_deg", -14.6, -89.0, 89.0),
-                                  sn.number("solar_longitude_deg", 0.0, 0.0, 360.0))
+                                  sn.number("solar_longitude_deg", 0.0, 0.0, 360.0), optical_depth=tau)
         if sun.elevation_deg < 0.5:
             raise SceneError(f"{source}: field sun.local_solar_time_h puts the sun below the horizon "
                              f"(elevation {sun.elevation_deg:.1f} deg); allowed: daytime with elevation >= 0.5 deg")
