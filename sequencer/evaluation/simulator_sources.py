@@ -49,9 +49,6 @@ def simulator_sources(scene_name: str = "default") -> list[dict[str, str]]:
         ("rock heights", f"exposed {rocks.EXPOSED_HEIGHT_FRACTION[0]:g}-{rocks.EXPOSED_HEIGHT_FRACTION[1]:g} "
          "of the rock's length", "the real frames' platy, partly buried rocks: dark share and 10 px contrast "
          "(vtt texture-stats)", "was 0.35-0.7: domes whose flanks turned from the sun darkened the ground"),
-        ("rocks set in the soil", "each rock's widest section under the lowest ground of its footprint",
-         "both real frames' embedded rocks: the dark share and 10 px contrast (vtt texture-stats)",
-         "perched rocks overhung the soil: 17 % of the visible rock faced down, half the dark ground"),
         ("soil patches", f"wavelengths over {texture.SOIL_PATCH_MIN_WAVELENGTH_M:g} m, weight {texture.SOIL_COARSE_WEIGHT:g}",
          "the real products' bright/dark ratio (1.50) at low 10-30 px contrast", "metre-scale brightness"),
         ("visual odometry", str(e.get("visual_odometry", "truth+bias")), "Maimone, Cheng, Matthies 2007",

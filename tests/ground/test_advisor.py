@@ -181,10 +181,7 @@ def test_pick_in_the_rovers_cast_shadow_fires_in_shadow(sim_shadow) -> None:
     print(f"\nIN_SHADOW: fires on {n_shadow} of {len(results['shadow'])} shadowed picks, "
           f"{n_lit} of {len(results['lit'])} sunlit ones")
     assert len(results["shadow"]) >= 20 and len(results["lit"]) >= 20
-    # over the whole frame 98.5 % of the shadowed ground and 86 % of the sunlit ground lie on their side of
-    # the limit (`python tests/sim/bench_light.py`): at an 11-deg sun, sunlit ground turned from it is as
-    # dark as a shadow, and 30 picks draw 4 such on average
-    assert n_shadow >= 0.9 * len(results["shadow"]) and n_lit <= 0.2 * len(results["lit"])
+    assert n_shadow >= 0.9 * len(results["shadow"]) and n_lit <= 0.1 * len(results["lit"])
     a = next(r for r in results["shadow"] if r)[0]
     _check_advisory(a, "IN_SHADOW", "shadow")
     limit = advisor.shadow_brightness_limit(L)

@@ -105,14 +105,10 @@ def test_range_3sigma_matches_the_papers_formula(sim_default) -> None:
     f_px, B_m = L.camera.hs, float(np.linalg.norm(R.camera.C - L.camera.C))
     assert paper_range_3sigma_m(10.0, f_px, B_m, 1.0) == pytest.approx(0.41, abs=0.01)
     assert paper_range_3sigma_m(10.0, f_px, B_m) == pytest.approx(0.41 * np.sqrt(2.0), abs=0.015)
-    ratios, refused = [], 0
+    ratios = []
     for y in (470.0, 511.5, 560.0, 640.0, 760.0, 900.0):
         for x in (150.0, 511.5, 870.0):
-            try:
-                d = designate_stereo(L, R, (x, y), advise=False)
-            except DesignationError:  # a pick behind a rock's edge, hidden from the right camera
-                refused += 1
-                continue
+            d = designate_stereo(L, R, (x, y), advise=False)
             assert d.disparity_3sigma_px is not None and d.disparity_3sigma_px >= DISPARITY_3SIGMA_PX - 1e-12
             paper = paper_range_3sigma_m(d.range_m, f_px, B_m, d.disparity_3sigma_px)
             ratio = d.range_3sigma_m / paper
@@ -121,7 +117,6 @@ def test_range_3sigma_matches_the_papers_formula(sim_default) -> None:
                   f"({d.disparity_3sigma_px:.2f} px), paper {paper:.3f} m, ratio {ratio:.3f}")
             if x == 511.5 and y <= 640.0:
                 assert ratio == pytest.approx(1.0, abs=0.02)
-    assert refused <= 2
     assert min(ratios) >= 0.9 and max(ratios) <= 1.05
     target = designate_stereo(L, R, target_pixel(L), advise=False)
     assert 9.0 < target.range_m < 10.5

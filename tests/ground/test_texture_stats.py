@@ -55,10 +55,9 @@ def _rows() -> dict[str, Comparison]:
 HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "contrast_10px", "contrast_30px", "bright_dark_ratio",
            "pebbles_per_kpx", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
 # measured shortfall (issue 12), each product's view, sun and sky (its sol's optical depth) rendered like
-# for like: too many pixels darker than half their surroundings in the sol-1900 view (0.55 %, band up to
-# 0.38 %; the sol-1869 view's 0.37 % is just inside; real 0.05-0.24 %): rock flanks turned from the sun.
-# With perched rocks (faces overhanging the soil) it was 0.75-0.78 %; with them under the default sky
-# (tau 0.5, not the sols' 1.19 and 0.82) 1.4-1.6 %, and the 30 px contrast was outside its band too
+# for like: too many pixels darker than half their surroundings (0.75-0.78 % against 0.05-0.24 %, band up
+# to 0.38 %): the rocks' flanks turned from the sun. Under the default sky (tau 0.5, not the sols' 1.19 and
+# 0.82) it was 1.4-1.6 %, and the 30 px contrast was outside its band too (0.025-0.026)
 SHORT = ("dark_fraction",)
 
 
@@ -83,14 +82,12 @@ def test_rendered_texture_shortfalls_are_still_outside_their_band(name: str) -> 
 @pytest.mark.skipif(not HAVE_DATA, reason="the real Spirit products are not in ../shared/data/mer")
 def test_the_rocks_carry_the_shortfalls() -> None:
     """The shortfalls' cause, measured: the same views without the scene's rocks (`vtt texture-stats
-    --without-rocks`) lower every shortfall statistic, and bring the dark fraction under its band's top
-    (0.02-0.08 %, real 0.05-0.24 %: the first view falls under its band's foot instead)."""
+    --without-rocks`) lower every shortfall statistic, and bring the dark fraction into its band."""
     with_rocks = _rows()
     rows = {c.name: c for c in compare("default", without_rocks=True)}
     for name in SHORT:
         assert all(a < b for a, b in zip(rows[name].rendered, with_rocks[name].rendered, strict=True)), name
-    dark = rows["dark_fraction"]
-    assert all(v <= dark.hi for v in dark.rendered), (dark.real, dark.rendered, dark.hi)
+    assert rows["dark_fraction"].within, (rows["dark_fraction"].real, rows["dark_fraction"].rendered)
 
 
 def test_dark_fraction_counts_the_pixels_under_half_their_surroundings() -> None:

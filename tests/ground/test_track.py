@@ -20,7 +20,6 @@ from ground.scene_products import target_pixel
 from ground.track import track_between
 from tracker.errors import TrackingError
 from tracker.frames import Pose
-from tracker.params import VttParams
 from tracker.sim.render import look_at_target
 from tracker.sim.scene import OBJECT_FIRST_ROCK
 from web.cli import main
@@ -162,7 +161,7 @@ def test_handoff_finds_the_true_pixel_from_another_pose(sim_default, moves, move
         for range_m in (stereo_range, None):
             h = track_between(A, px, B, range_m=range_m)
             assert not h.lost, h.message
-            assert h.pixel is not None and h.ncc >= VttParams().ncc_min  # kept by the tracker's own test
+            assert h.pixel is not None and h.ncc >= 0.75
             err = float(np.hypot(h.pixel[0] - true_b[0], h.pixel[1] - true_b[1]))
             errors.append(err)
             assert err < 2.0, f"{px}: found {h.pixel}, truth {tuple(true_b)}"

@@ -267,12 +267,8 @@ def test_rover_shadow_lands_on_the_ground_on_the_anti_sun_side(shadow_scene, opt
 
     shadowed = o + 2.0 * away  # under the solar panels' shadow (about 3.3 m long)
     # beside it (the panels are 2.2 m wide), at a spot no rock or bump shades
-    def sunlit_around(xy: np.ndarray) -> bool:  # the pixel's footprint and its neighbours, not one point
-        return all(sunlit_without_rover(ground(xy + np.array([dx, dy])))
-                   for dx in (-0.03, 0.0, 0.03) for dy in (-0.03, 0.0, 0.03))
-
-    lit = next(xy for xy in (o + 2.0 * away + k * side for k in (2.6, -2.6, 3.0, -3.0, 3.4, -3.4, 3.8, -3.8))
-               if sunlit_around(xy))
+    lit = next(xy for xy in (o + 2.0 * away + k * side for k in (2.6, -2.6, 3.0, -3.0, 3.4))
+               if sunlit_without_rover(ground(xy)))
     results = {}
     for name, xy in (("shadow", shadowed), ("lit", lit)):
         g = ground(xy)

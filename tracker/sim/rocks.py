@@ -19,13 +19,14 @@ _SINK_M = 0.01
 
 # The rock's exposed height over its length: partly buried, platy rocks, as both real Spirit frames in
 # data/mer/ show them (lit flat tops, thin dark edges). Set against those frames with `vtt texture-stats`
-# (each frame's view, sun and sky): the band contrast at 10 px, 30 px and the share of ground under half
-# its surroundings read 0.025-0.030, 0.024-0.028 and 0.73-0.89 % at the earlier 0.35-0.7 (no source);
-# 0.021-0.025, 0.022-0.024 and 0.37-0.55 % at 0.2-0.45; 0.020-0.023, 0.020-0.025 and 0.23-0.41 % at
-# 0.15-0.35; real 0.021-0.025, 0.015-0.018 and 0.05-0.24 % (`python tests/sim/bench_rock_heights.py`).
-# Chosen with perched domes under a tau-0.5 sky, where 0.35-0.7 gave 1.9-2.6 % dark and 0.2-0.45 gave
-# 1.4-1.6 %. No publication figure was at hand (Golombek and Rapp 1997 fit heights against diameters
-# at the Viking sites).
+# (each frame's view and sun, under the default sky, tau 0.5): at the earlier 0.35-0.7 (no source) the
+# domes' flanks turned from the sun put 1.9-2.6 % of the ground under half its surroundings (real
+# 0.05-0.24 %) and the band contrast at 0.036-0.038 at 10 px (real 0.021-0.025, band up to 0.034) and
+# 0.028-0.035 at 30 px (band up to 0.025); at 0.2-0.45 they read 1.4-1.6 %, 0.027-0.032 and 0.025-0.026.
+# Under each sol's own dusty sky (tau 1.19 and 0.82, as `vtt texture-stats` renders now): 1.1-1.2 %,
+# 0.030-0.033 and 0.025-0.030 at 0.35-0.7; 0.75-0.78 %, 0.024-0.028 and 0.023-0.024 at 0.2-0.45
+# (`python tests/sim/bench_rock_heights.py` prints these and a flatter 0.15-0.35). No publication figure
+# was at hand (Golombek and Rapp 1997 fit heights against diameters at the Viking sites).
 EXPOSED_HEIGHT_FRACTION = (0.2, 0.45)
 
 
@@ -109,30 +110,24 @@ def make_rock(rng: np.random.Generator, terrain: Terrain, x_m: float, y_m: float
     ext_y = float(v[:, 1].max() - v[:, 1].min())
     v[:, 0] *= size_m / ext_x
     v[:, 1] *= aspect * size_m / ext_y
-    # ground under the footprint: the rock's widest section must lie under its deepest point (largest z)
+    # ground under the footprint: the bottom must lie below its deepest point (largest z)
     ang = np.linspace(0, 2 * np.pi, 12, endpoint=False)
     rad = 0.5 * size_m
     fx = x_m + np.concatenate([[0.0], rad * np.cos(ang)])
     fy = y_m + np.concatenate([[0.0], rad * np.sin(ang)])
     gz = terrain.surface_z_m(fx, fy)
     z_ground = float(gz[0])
-    # Embedded, not perched: the blob's widest section (where its flanks turn vertical) goes under the
-    # lowest soil of the footprint, so no face above the soil overhangs it, as in both real frames (rocks
-    # set in the soil). The earlier cut left the ground below the widest section: 17 % of the visible rock
-    # faced down, lit by neither sun nor sky, and those faces made half of the rendered ground darker than
-    # half its surroundings (48-58 %, scratch ray casts in each real frame's view; the dark share went
-    # from 0.75-0.78 % to 0.37-0.55 %, real 0.05-0.24 %, and the 10 px contrast from 0.024-0.028 to
-    # 0.021-0.025, real 0.021-0.025, `vtt texture-stats`).
+    depth_below = float(gz.max() - z_ground) + _SINK_M + 0.15 * height_m
+    total = height_m + depth_below
+    ext_z = float(v[:, 2].max() - v[:, 2].min())
+    # scale z so the unflattened blob spans a little more than `total`, then cut the bottom flat
+    v[:, 2] *= 1.15 * total / ext_z
     top = float(v[:, 2].min())
-    r_h = np.hypot(v[:, 0] / size_m, v[:, 1] / (aspect * size_m))
-    z_widest = float(np.median(v[r_h >= np.quantile(r_h, 0.95), 2]))
-    widest_below_top = float(gz.max() - z_ground) + _SINK_M + height_m
-    v[:, 2] = (v[:, 2] - top) * (widest_below_top / max(z_widest - top, 1e-6))
-    v[:, 2] = np.minimum(v[:, 2], widest_below_top + 0.15 * height_m)  # a flat bottom under the widest section
+    v[:, 2] = np.minimum(v[:, 2], top + total)
     c, s = np.cos(yaw), np.sin(yaw)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     v = v @ rot.T
-    v += np.array([x_m, y_m, z_ground - height_m])
+    v += np.array([x_m, y_m, z_ground - height_m - top])
     center = np.array([x_m, y_m, z_ground - 0.5 * height_m])
     v.setflags(write=False)
     faces.setflags(write=False)
