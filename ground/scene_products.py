@@ -8,6 +8,7 @@ Products are cached in `out_dir` by scene content, seed and image index.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from collections.abc import Callable
@@ -27,8 +28,23 @@ if TYPE_CHECKING:
 ProgressFn = Callable[[int, int], None]
 
 
+@functools.lru_cache(maxsize=1)
+def _simulator_fingerprint() -> str:
+    """A digest of the code that renders a scene (the `tracker` package, simulator and onboard models):
+    a cached pair rendered by another version of it (other rock shapes, other light) is not reused."""
+    import tracker
+
+    root = Path(tracker.__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _scene_key(scene: Scene, image_index: int) -> str:
-    blob = json.dumps({"scene": scene.to_dict(), "index": image_index}, sort_keys=True, default=str)
+    blob = json.dumps({"scene": scene.to_dict(), "index": image_index, "simulator": _simulator_fingerprint()},
+                      sort_keys=True, default=str)
     return f"{scene.name}-{hashlib.sha256(blob.encode()).hexdigest()[:12]}"
 
 
