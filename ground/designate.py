@@ -85,8 +85,10 @@ class Designation:
     disparity_gradient_px_per_row : the disparity's change per image row across the template, measured
         half a template above and below the pick (None where a probe found no match)
     disparity_shear_correction_px : what was added to the match's disparity to bring it back from its
-        template's texture-weighted row to the pick's (0 where the shear is not a ramp); `disparity_px`
-        includes it
+        template's texture-weighted row and column to the pick's (0 where the shear is not a ramp);
+        `disparity_px` includes it
+    disparity_gradient_px_per_column : the same change per column, measured half a template left and
+        right of the pick
     """
 
     pixel: tuple[float, float]
@@ -111,6 +113,7 @@ class Designation:
     disparity_3sigma_px: float | None = None
     disparity_gradient_px_per_row: float | None = None
     disparity_shear_correction_px: float = 0.0
+    disparity_gradient_px_per_column: float | None = None
 
     @property
     def ellipsoid_3sigma_site(self) -> tuple[np.ndarray, np.ndarray]:
@@ -131,6 +134,7 @@ class Designation:
             "disparity_3sigma_px": self.disparity_3sigma_px,
             "disparity_gradient_px_per_row": self.disparity_gradient_px_per_row,
             "disparity_shear_correction_px": self.disparity_shear_correction_px,
+            "disparity_gradient_px_per_column": self.disparity_gradient_px_per_column,
             "range_m": self.range_m,
             "range_3sigma_m": self.range_3sigma_m,
             "method": self.method,
@@ -279,15 +283,17 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
     matching and calibration); across the ray, `POINTING_SIGMA_PX` of pointing knowledge. On top, the
     template's shear between the views: where the disparity changes across the template (ground seen
     obliquely: about B / H = 0.2 / 1.5 = 0.13 px per row on level ground, measured by point stereo half a
-    template above and below the pick), the NCC match lands on the disparity of the row where the
-    template's texture lies (`template_texture_rows`: rows weighted by their squared gradient along x),
-    not the pick's. Where the two probes and the match agree with such a ramp (the match within
-    `disparity_3sigma_px` of where it puts the texture's mean row), the disparity is moved back to the
-    pick's row (`disparity_shear_correction_px`) and the texture rows' spread times the gradient is added
-    to the error; otherwise (a range step, one probe) nothing is moved and the whole offset is error.
-    On the downlinked default pair the stated 3 sigma holds 97.2 % of the picks (95.5 % with the shear as
-    error only, 89.5 % without it), and the correction halves the matching error of ground picks on the
-    ideal pair (0.42 to 0.21 px rms; tests/ground/test_designate_realistic.py and test_designate.py).
+    template above and below the pick, and likewise left and right of it per column), the NCC match
+    lands on the disparity of the row and column where the template's texture lies
+    (`template_texture_moments`: rows and columns weighted by their squared gradient along x), not the
+    pick's. Along each axis where both probes and the match agree with such a ramp (the match within
+    `disparity_3sigma_px` of where it puts the texture's mean), the disparity is moved back to the pick
+    (`disparity_shear_correction_px`, both axes summed) and the texture's spread times the gradient is
+    added to the error; otherwise (a range step, one probe) nothing is moved and the whole offset is
+    error. On the downlinked default pair the stated 3 sigma holds 97.9 % of the picks (95.5 % with the
+    shear as error only, 89.5 % without it), and the correction takes the matching error of ground
+    picks on the ideal pair from 0.42 to 0.18 px rms (tests/ground/test_designate_realistic.py and
+    test_designate.py).
     The rover's own point stereo makes no such correction (`tracker.stereo`, as flown). Refuses (DesignationError) a pick outside the
     image or within half a template of its edge, a right product that is not the stereo partner, a pick
     without a stereo match (score below `params.stereo_min`, or a match that does not map back to the
@@ -343,19 +349,21 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
             f"match is probably outside the right image or hidden from the right camera")
     if (np.asarray(st.p_m, dtype=float) - lc.C) @ lc.A <= 0:
         raise DesignationError(f"stereo for {where} triangulates behind the camera")
-    probes = _disparity_probes(limg, lc, rimg, rc, px, params, d_max)
-    gradient = _disparity_gradient_px_per_row(probes, float(st.disparity_px), half)
-    shear_correction, shear_sigma = 0.0, 0.0
-    if gradient is not None:
-        row_mean, row_spread = template_texture_rows(limg, px, half)
-        # a ramp (both probes, and the match where the ramp puts its texture's mean row): the match's
-        # disparity moves back to the pick's row, and the spread of the rows stays as its error;
-        # anything else (a range step, a probe on other ground) keeps the whole offset as error
-        ramp_match = 0.5 * (probes.get(-half, np.nan) + probes.get(half, np.nan)) + gradient * row_mean
-        if abs(ramp_match - float(st.disparity_px)) <= disparity_3sigma_px:
-            shear_correction, shear_sigma = -gradient * row_mean, abs(gradient) * row_spread
-        else:
-            shear_sigma = abs(gradient) * float(np.hypot(row_mean, row_spread))
+    # the template's shear between the views, along its rows and along its columns
+    d_match = float(st.disparity_px)
+    shear_correction, sigmas, gradients = 0.0, [], {}
+    for axis in ("rows", "columns"):
+        probes = _disparity_probes(limg, lc, rimg, rc, px, params, d_max, axis)
+        g = _disparity_gradient(probes, d_match, half)
+        gradients[axis] = g
+        if g is None:
+            continue
+        mean, spread = template_texture_moments(limg, px, half, axis)
+        correction, sigma = _shear_term(probes, d_match, g, mean, spread, half, disparity_3sigma_px)
+        shear_correction += correction
+        sigmas.append(sigma)
+    shear_sigma = float(np.sqrt(sum(v * v for v in sigmas)))
+    gradient = gradients["rows"]
     disparity = float(st.disparity_px) + shear_correction
     right_xy = np.asarray(st.right_xy, dtype=float)
     if shear_correction != 0.0:
@@ -382,20 +390,22 @@ def designate_stereo(left: NavcamProduct, right: NavcamProduct, pixel_xy: tuple[
         method="stereo", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
         centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path),
         stereo_second_score=float(st.second_score), disparity_3sigma_px=3.0 * sigma_d,
-        disparity_gradient_px_per_row=gradient, disparity_shear_correction_px=shear_correction)
+        disparity_gradient_px_per_row=gradient, disparity_shear_correction_px=shear_correction,
+        disparity_gradient_px_per_column=gradients["columns"])
     if advise:
         d.advisories = advise_designation(d, left, right, params=params, local_solar_time_h=local_solar_time_h)
     return d
 
 
 def _disparity_probes(limg: np.ndarray, lc: CameraModel, rimg: np.ndarray, rc: CameraModel, px: np.ndarray,
-                      params: VttParams, d_max: float) -> dict[int, float]:
-    """Point stereo half a template above (-half) and below (+half) the pick: {row offset: disparity}
-    for each probe that stays in the image and finds a match over `params.stereo_min`."""
+                      params: VttParams, d_max: float, axis: str = "rows") -> dict[int, float]:
+    """Point stereo half a template before (-half) and after (+half) the pick, above and below it
+    (`axis` "rows") or left and right of it ("columns"): {offset: disparity} for each probe that stays
+    in the image and finds a match over `params.stereo_min`."""
     half = params.template_size_px // 2
     found: dict[int, float] = {}
-    for dy in (-half, half):
-        q = (float(px[0]), float(px[1]) + dy)
+    for k in (-half, half):
+        q = (float(px[0]), float(px[1]) + k) if axis == "rows" else (float(px[0]) + k, float(px[1]))
         if not bool(lc.contains(np.array(q), margin_px=half + 0.5)[0]):
             continue
         try:
@@ -405,34 +415,55 @@ def _disparity_probes(limg: np.ndarray, lc: CameraModel, rimg: np.ndarray, rc: C
         except TrackingError:
             continue
         if m.score >= params.stereo_min:
-            found[dy] = float(m.disparity_px)
+            found[k] = float(m.disparity_px)
     return found
 
 
-def _disparity_gradient_px_per_row(probes: dict[int, float], disparity_px: float, half: int) -> float | None:
-    """The disparity's change per image row across the pick's template: between the two probes, or on
-    one side against the pick's own disparity where the other probe left the image or found no match
-    (None when neither did). A range step within half a template (a rock's edge) reads as a large
-    gradient, and widens the stated error as it should."""
+def _disparity_gradient(probes: dict[int, float], disparity_px: float, half: int) -> float | None:
+    """The disparity's change per pixel across the pick's template, along the probes' axis: between the
+    two probes, or on one side against the pick's own disparity where the other probe left the image
+    or found no match (None when neither did). A range step within half a template (a rock's edge)
+    reads as a large gradient, and widens the stated error as it should."""
     if len(probes) == 2:
         return (probes[half] - probes[-half]) / (2.0 * half)
     if len(probes) == 1:
-        dy, d = next(iter(probes.items()))
-        return (d - float(disparity_px)) / float(dy)
+        k, d = next(iter(probes.items()))
+        return (d - float(disparity_px)) / float(k)
     return None
 
 
+def _shear_term(probes: dict[int, float], d_match: float, gradient: float, mean: float, spread: float,
+                half: int, budget_px: float) -> tuple[float, float]:
+    """(correction, sigma) of the disparity for one axis of the template's shear. On a ramp (both probes,
+    and the match within `budget_px` of where the ramp puts the texture's mean): the match moves back to
+    the pick by -gradient * mean, and gradient * spread stays as its error. Anything else (a range step,
+    a probe on other ground, one probe) moves nothing and keeps the whole offset as error."""
+    if len(probes) == 2:
+        ramp_match = 0.5 * (probes[-half] + probes[half]) + gradient * mean
+        if abs(ramp_match - d_match) <= budget_px:
+            return -gradient * mean, abs(gradient) * spread
+    return 0.0, abs(gradient) * float(np.hypot(mean, spread))
+
+
 def template_texture_rows(image: np.ndarray, px: np.ndarray, half: int) -> tuple[float, float]:
-    """Where a template's matching weight lies across its rows: the weighted mean row offset from the
-    centre and the weighted spread about it (rows), each row weighted by its squared gradient along x
-    (the epipolar direction, nearly horizontal for the Navcam pair). An NCC match localizes by those
-    gradients, so on a template whose disparity changes by `g` per row it lands on the disparity of
-    that mean row, off the centre's by g * mean, uncertain by about g * spread."""
+    """`template_texture_moments` across the template's rows."""
+    return template_texture_moments(image, px, half, "rows")
+
+
+def template_texture_moments(image: np.ndarray, px: np.ndarray, half: int, axis: str = "rows") -> tuple[float, float]:
+    """Where a template's matching weight lies across its rows (`axis` "rows") or its columns
+    ("columns"): the weighted mean offset from the centre and the weighted spread about it (pixels),
+    each row or column weighted by its squared gradient along x (the epipolar direction, nearly
+    horizontal for the Navcam pair). An NCC match localizes by those gradients, so on a template whose
+    disparity changes by `g` per row (or column) it lands on the disparity of that mean row (or
+    column), off the centre's by g * mean, uncertain by about g * spread."""
     x, y = int(round(float(px[0]))), int(round(float(px[1])))
     patch = np.asarray(image[y - half:y + half + 1, x - half - 1:x + half + 2], dtype=float)
-    gx = 0.5 * (patch[:, 2:] - patch[:, :-2])
-    w = np.einsum("ij,ij->i", gx, gx)
-    if patch.shape != (2 * half + 1, 2 * half + 3) or float(w.sum()) <= 0.0:
+    if patch.shape != (2 * half + 1, 2 * half + 3):
+        return 0.0, half / float(np.sqrt(3.0))
+    gx2 = (0.5 * (patch[:, 2:] - patch[:, :-2])) ** 2
+    w = gx2.sum(axis=1 if axis == "rows" else 0)
+    if float(w.sum()) <= 0.0:
         return 0.0, half / float(np.sqrt(3.0))
     k = np.arange(-half, half + 1, dtype=float)
     mean = float(w @ k / w.sum())

@@ -21,6 +21,7 @@ from ground.designate import (
     designate_point,
     designate_stereo,
     paper_range_3sigma_m,
+    template_texture_moments,
     template_texture_rows,
 )
 from ground.scene_products import target_pixel
@@ -136,6 +137,9 @@ def test_the_template_shear_is_measured_on_oblique_ground_and_small_on_a_rock_fa
         assert d.disparity_gradient_px_per_row is not None
         assert 0.06 < d.disparity_gradient_px_per_row < 0.26, d.disparity_gradient_px_per_row
         assert d.disparity_3sigma_px > DISPARITY_3SIGMA_PX
+        # across the columns, level ground's disparity hardly changes (the pair looks along its rows)
+        assert d.disparity_gradient_px_per_column is not None
+        assert abs(d.disparity_gradient_px_per_column) < 0.5 * d.disparity_gradient_px_per_row
     target = designate_stereo(L, R, target_pixel(L), advise=False)
     assert target.disparity_gradient_px_per_row is not None
     assert abs(target.disparity_gradient_px_per_row) < min(d.disparity_gradient_px_per_row for d in ground)
@@ -145,9 +149,10 @@ def test_the_template_shear_is_measured_on_oblique_ground_and_small_on_a_rock_fa
     assert 0.03 < edge.disparity_gradient_px_per_row < 0.3, edge.disparity_gradient_px_per_row
 
 
-def test_template_texture_rows_weighs_rows_by_their_gradient_along_x() -> None:
+def test_template_texture_moments_weigh_rows_and_columns_by_their_gradient_along_x() -> None:
     """Uniform texture: mean row 0, spread near a uniform's over 21 rows (6.06); texture in the top
-    five rows only: the mean row lies among them (about -8) with a spread under 2 rows."""
+    five rows only: the mean row lies among them (about -8) with a spread under 2 rows; texture in the
+    right five columns only: the mean column lies among them."""
     rng = np.random.default_rng(3)
     image = np.full((101, 101), 1000.0)
     image[30:71, 30:71] += 50.0 * rng.standard_normal((41, 41))
@@ -159,6 +164,11 @@ def test_template_texture_rows_weighs_rows_by_their_gradient_along_x() -> None:
     assert -9.5 < mean < -6.5 and spread < 2.0
     flat = np.full((101, 101), 1000.0)
     assert template_texture_rows(flat, np.array([50.0, 50.0]), 10) == (0.0, pytest.approx(10 / np.sqrt(3.0)))
+    right = np.full((101, 101), 1000.0)
+    right[30:71, 56:61] += 50.0 * rng.standard_normal((41, 5))
+    mean, spread = template_texture_moments(right, np.array([50.0, 50.0]), 10, "columns")
+    assert 6.0 < mean < 10.0 and spread < 2.5
+    assert abs(template_texture_moments(right, np.array([50.0, 50.0]), 10, "rows")[0]) < 1.5
 
 
 def test_the_shear_correction_brings_ground_picks_nearer_the_truth(sim_default) -> None:
