@@ -2,8 +2,10 @@
 
 Uses the tracker's own point stereo (`tracker.stereo.point_stereo`), so the planner sees the range the
 rover will compute, less one correction the rover does not make: on ground that shears between the
-views the match is moved back to the pick's row (`designate_stereo`; the move is reported). Also the paper's other two designation forms (a rover-frame or site-frame point)
-and the conversions between all three, and the left-only fallbacks (given range, ground plane).
+views the match is moved back from its template's texture-weighted row and column to the pick
+(`designate_stereo`; the move is reported). Also the paper's other two designation forms (a rover-frame
+or site-frame point), the conversions between all three, and the left-only fallbacks (given range,
+ground plane).
 """
 
 from __future__ import annotations
