@@ -447,11 +447,6 @@ def _shear_term(probes: dict[int, float], d_match: float, gradient: float, mean:
     return 0.0, abs(gradient) * float(np.hypot(mean, spread))
 
 
-def template_texture_rows(image: np.ndarray, px: np.ndarray, half: int) -> tuple[float, float]:
-    """`template_texture_moments` across the template's rows."""
-    return template_texture_moments(image, px, half, "rows")
-
-
 def template_texture_moments(image: np.ndarray, px: np.ndarray, half: int, axis: str = "rows") -> tuple[float, float]:
     """Where a template's matching weight lies across its rows (`axis` "rows") or its columns
     ("columns"): the weighted mean offset from the centre and the weighted spread about it (pixels),

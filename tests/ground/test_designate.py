@@ -22,7 +22,6 @@ from ground.designate import (
     designate_stereo,
     paper_range_3sigma_m,
     template_texture_moments,
-    template_texture_rows,
 )
 from ground.scene_products import target_pixel
 from tracker.frames import Pose
@@ -156,14 +155,14 @@ def test_template_texture_moments_weigh_rows_and_columns_by_their_gradient_along
     rng = np.random.default_rng(3)
     image = np.full((101, 101), 1000.0)
     image[30:71, 30:71] += 50.0 * rng.standard_normal((41, 41))
-    mean, spread = template_texture_rows(image, np.array([50.0, 50.0]), 10)
+    mean, spread = template_texture_moments(image, np.array([50.0, 50.0]), 10, "rows")
     assert abs(mean) < 1.0 and 5.0 < spread < 7.0
     top = np.full((101, 101), 1000.0)
     top[40:45, 30:71] += 50.0 * rng.standard_normal((5, 41))
-    mean, spread = template_texture_rows(top, np.array([50.0, 50.0]), 10)
+    mean, spread = template_texture_moments(top, np.array([50.0, 50.0]), 10, "rows")
     assert -9.5 < mean < -6.5 and spread < 2.0
     flat = np.full((101, 101), 1000.0)
-    assert template_texture_rows(flat, np.array([50.0, 50.0]), 10) == (0.0, pytest.approx(10 / np.sqrt(3.0)))
+    assert template_texture_moments(flat, np.array([50.0, 50.0]), 10, "rows") == (0.0, pytest.approx(10 / np.sqrt(3.0)))
     right = np.full((101, 101), 1000.0)
     right[30:71, 56:61] += 50.0 * rng.standard_normal((41, 5))
     mean, spread = template_texture_moments(right, np.array([50.0, 50.0]), 10, "columns")
