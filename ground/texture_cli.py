@@ -32,15 +32,30 @@ REAL_OPTICAL_DEPTH = {
     "2n292280938effb100p0703l0m1.img": 1.19,
     "2n295043924fflb1dnp1979l0m1.img": 0.821,
 }
+#: centres (line, sample) of rocks 20-60 px across in each real product, read off the images (on the
+#: rock's face, clear of the rover deck and the sky), for the rock-template statistics
+REAL_ROCK_CENTRES = {
+    "2n292280938effb100p0703l0m1.img": ((515, 690), (485, 790), (675, 870), (490, 475), (645, 448), (490, 852),
+                                        (480, 975), (315, 585), (410, 630), (740, 790), (675, 960), (445, 525),
+                                        (375, 655)),
+    "2n295043924fflb1dnp1979l0m1.img": ((410, 378), (330, 470), (403, 297), (462, 100), (435, 60), (415, 120),
+                                        (325, 175), (450, 255), (460, 355), (530, 665), (548, 550), (588, 460),
+                                        (592, 630), (640, 315), (692, 475), (315, 310), (776, 296)),
+}
+#: rendered rocks measured: those whose visible pixels would make a disc 20-70 px across (the real picks'
+#: sizes; smaller ones put soil in most of the template)
+RENDERED_ROCK_DIAMETER_PX = (20.0, 70.0)
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "mer"
 #: the rendered statistic must lie within these bands of the real products' range (min..max over the
 #: products): absolute for the slope and the template NCCs, relative for the rest
 BANDS = {"psd_slope": 0.5, "contrast_1px": 0.35, "contrast_3px": 0.35, "contrast_10px": 0.35,
          "contrast_30px": 0.35, "bright_dark_ratio": 0.15, "pebbles_per_kpx": 0.6,
          "ncc_roll_4deg": 0.05, "ncc_roll_10deg": 0.05, "ncc_mag_1.1": 0.05, "ncc_mag_1.2": 0.05,
-         "dark_fraction": 0.6}
+         "dark_fraction": 0.6, "rock_ncc_roll_4deg": 0.05, "rock_ncc_roll_8deg": 0.05,
+         "rock_ncc_mag_1.05": 0.05, "rock_ncc_mag_1.1": 0.05}
 #: the statistics whose band is absolute (the rest are relative)
-ABSOLUTE = ("psd_slope", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
+ABSOLUTE = ("psd_slope", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2", "rock_ncc_roll_4deg",
+            "rock_ncc_roll_8deg", "rock_ncc_mag_1.05", "rock_ncc_mag_1.1")
 
 
 @dataclass(frozen=True)
@@ -68,7 +83,7 @@ class Comparison:
         return all(self.lo <= v <= self.hi for v in self.rendered)
 
 
-def _flat(stats: Any) -> dict[str, float]:
+def _flat(stats: Any, image: np.ndarray, rock_centres_yx: Any) -> dict[str, float]:
     d = {"psd_slope": stats.psd_slope, "bright_dark_ratio": stats.bright_dark_ratio,
          "pebbles_per_kpx": stats.pebbles_per_kpx, "dark_fraction": stats.dark_fraction}
     for s, c in zip((1, 3, 10, 30), stats.contrast, strict=True):
@@ -77,7 +92,34 @@ def _flat(stats: Any) -> dict[str, float]:
 
     for (name, _, _), v in zip(TEMPLATE_WARPS, stats.template_ncc, strict=True):
         d[name] = v
+    from tracker.sim.texture_stats import ROCK_WARPS, rock_template_ncc
+
+    # no rock of the measured size in view (`--without-rocks`): not measured
+    rock = (rock_template_ncc(image, rock_centres_yx) if len(rock_centres_yx) else (float("nan"),) * len(ROCK_WARPS))
+    for (name, _, _), v in zip(ROCK_WARPS, rock, strict=True):
+        d[name] = v
     return d
+
+
+def rendered_rock_centres(object_id: np.ndarray, rows: tuple[int, int]) -> np.ndarray:
+    """(n, 2) centres (line, sample) of the rocks (the target included) a rendered image shows at
+    RENDERED_ROCK_DIAMETER_PX across, within `rows` and 40 px of the image's edges: each rock's
+    visible pixels' mean."""
+    from tracker.sim.scene import OBJECT_FIRST_ROCK, OBJECT_TARGET
+
+    lo, hi = RENDERED_ROCK_DIAMETER_PX
+    h, w = object_id.shape
+    out = []
+    for oid in np.unique(object_id):
+        if oid < OBJECT_FIRST_ROCK and oid != OBJECT_TARGET:
+            continue
+        ys, xs = np.nonzero(object_id == oid)
+        if not lo <= 2.0 * np.sqrt(len(ys) / np.pi) <= hi:
+            continue
+        y, x = int(ys.mean()), int(xs.mean())
+        if rows[0] + 40 <= y < min(rows[1], h) - 40 and 40 <= x < w - 40:
+            out.append((y, x))
+    return np.array(out, dtype=int).reshape(-1, 2)
 
 
 def real_stats(data_dir: Path = DEFAULT_DATA_DIR) -> dict[str, dict[str, float]]:
@@ -93,7 +135,7 @@ def real_stats(data_dir: Path = DEFAULT_DATA_DIR) -> dict[str, dict[str, float]]
         img = read_product(path).image
         mask = np.zeros(img.shape, bool)
         mask[r0:r1] = True
-        out[name] = _flat(texture_stats(img, mask))
+        out[name] = _flat(texture_stats(img, mask), img, REAL_ROCK_CENTRES[name])
     return out
 
 
@@ -127,7 +169,8 @@ def rendered_stats(scene_name: str, *, seed: int = 0, data_dir: Path = DEFAULT_D
         mask = left.truth.object_id >= 0
         mask[:r0] = False
         mask[r1:] = False
-        out[name] = _flat(texture_stats(left.image, mask))
+        out[name] = _flat(texture_stats(left.image, mask), left.image,
+                          rendered_rock_centres(left.truth.object_id, (r0, r1)))
     return out
 
 
@@ -141,8 +184,10 @@ def compare(scene_name: str, data_dir: Path = DEFAULT_DATA_DIR, *, seed: int = 0
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("texture-stats", help="texture statistics of real Navcam products beside a scene's",
-                              description="Power-spectrum slope, band contrast at 1-30 px, bright/dark ratio and "
-                                          "pebble density of the real Spirit products and of a simulated view.")
+                              description="Power-spectrum slope, band contrast at 1-30 px, bright/dark ratio, "
+                                          "pebble density, dark share and the NCC of rolled or magnified ground "
+                                          "and rock templates, of the real Spirit products and of a simulated "
+                                          "view in each product's own view, sun and sky.")
     p.add_argument("--scene", default="default", help="simulator scene (default: default)")
     p.add_argument("--data", default=str(DEFAULT_DATA_DIR), help="folder of the real products")
     p.add_argument("--seed", type=int, default=0)

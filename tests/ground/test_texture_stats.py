@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import functools
 
+import cv2
 import numpy as np
 import pytest
 
-from ground.texture_cli import DEFAULT_DATA_DIR, REAL_GROUND_ROWS, Comparison, compare
+from ground.texture_cli import DEFAULT_DATA_DIR, REAL_GROUND_ROWS, Comparison, compare, rendered_rock_centres
+from tracker.errors import TrackingError
+from tracker.sim.scene import OBJECT_FIRST_ROCK, OBJECT_TARGET, OBJECT_TERRAIN
 from tracker.sim.texture import fractal_field
-from tracker.sim.texture_stats import TEMPLATE_WARPS, texture_stats
+from tracker.sim.texture_stats import ROCK_WARPS, TEMPLATE_WARPS, rock_template_ncc, texture_stats
 
 HAVE_DATA = all((DEFAULT_DATA_DIR / n).is_file() for n in REAL_GROUND_ROWS)
 
@@ -47,13 +50,45 @@ def test_fine_texture_decorrelates_faster_under_roll_and_magnification_than_coar
     assert all(f < c for f, c in zip(fine, coarse, strict=True))
 
 
+def test_rock_templates_decorrelate_under_roll_only_when_the_rock_has_oriented_detail() -> None:
+    """A round, evenly shaded rock looks the same rolled, a striped one does not; neither survives a 10 %
+    magnification as well as a 5 % one."""
+    yy, xx = np.mgrid[0:200, 0:200].astype(np.float32)
+    disc = (np.hypot(yy - 100, xx - 100) < 25).astype(np.float32)
+    round_rock = 1000 + 600 * cv2.GaussianBlur(disc, (0, 0), 2.0)
+    striped = round_rock + 300 * disc * np.sin(xx * 2 * np.pi / 6)
+    names = [n for n, _, _ in ROCK_WARPS]
+    r4, r8 = names.index("rock_ncc_roll_4deg"), names.index("rock_ncc_roll_8deg")
+    m5, m10 = names.index("rock_ncc_mag_1.05"), names.index("rock_ncc_mag_1.1")
+    smooth = rock_template_ncc(round_rock, [(100, 100)])
+    stripes = rock_template_ncc(striped, [(100, 100)])
+    assert smooth[r8] > 0.99
+    assert stripes[r8] < stripes[r4] < smooth[r4]
+    assert stripes[m10] < stripes[m5]
+    with pytest.raises(TrackingError, match="edge"):
+        rock_template_ncc(round_rock, [(100, 10)])
+    with pytest.raises(TrackingError, match="no rock"):
+        rock_template_ncc(round_rock, [])
+
+
+def test_rendered_rock_centres_keep_rocks_of_the_measured_size_inside_the_rows() -> None:
+    ids = np.full((300, 300), OBJECT_TERRAIN, np.int32)
+    yy, xx = np.mgrid[0:300, 0:300]
+    ids[np.hypot(yy - 150, xx - 100) < 15] = OBJECT_TARGET          # 30 px across: kept
+    ids[np.hypot(yy - 150, xx - 200) < 4] = OBJECT_FIRST_ROCK       # 8 px: too small
+    ids[np.hypot(yy - 20, xx - 150) < 15] = OBJECT_FIRST_ROCK + 1   # 30 px but at the top edge
+    assert rendered_rock_centres(ids, (0, 300)).tolist() == [[150, 100]]
+    assert rendered_rock_centres(ids, (200, 300)).shape == (0, 2)
+
+
 @functools.lru_cache(maxsize=1)
 def _rows() -> dict[str, Comparison]:
     return {c.name: c for c in compare("default")}
 
 
 HOLDING = ("psd_slope", "contrast_1px", "contrast_3px", "contrast_10px", "contrast_30px", "bright_dark_ratio",
-           "pebbles_per_kpx", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2")
+           "pebbles_per_kpx", "ncc_roll_4deg", "ncc_roll_10deg", "ncc_mag_1.1", "ncc_mag_1.2", "rock_ncc_roll_4deg",
+           "rock_ncc_roll_8deg", "rock_ncc_mag_1.05", "rock_ncc_mag_1.1")
 # measured shortfall (issue 12), each product's view, sun and sky (its sol's optical depth) rendered like
 # for like: too many pixels darker than half their surroundings (0.75-0.78 % against 0.05-0.24 %, band up
 # to 0.38 %): the rocks' flanks turned from the sun. Under the default sky (tau 0.5, not the sols' 1.19 and

@@ -1,7 +1,8 @@
 """Image statistics that say whether a rendered Navcam image looks like Mars: power spectrum slope, band
 contrast at 1-30 px, bright/dark patch ratio, the density of pebble-sized blobs, and how fast a 21 x 21
 template of the ground decorrelates when the image rolls or magnifies (what VTT's roll compensation and
-template magnification are there for).
+template magnification are there for), and the same for templates on rocks (what VTT tracks) at the warps
+one 10 % step gives: the pass-by's per-update roll (4-8 deg) and an uncompensated 5-10 % range step.
 
 Pure functions of a (h, w) image array and a ground mask; the same code measures the real Spirit
 products (`vtt texture-stats`) and the simulator's images, so the two are compared like for like.
@@ -20,6 +21,12 @@ CONTRAST_SCALES_PX = (1.0, 3.0, 10.0, 30.0)
 #: (name, roll deg, magnification) of the template warps whose NCC is measured
 TEMPLATE_WARPS: tuple[tuple[str, float, float], ...] = (
     ("ncc_roll_4deg", 4.0, 1.0), ("ncc_roll_10deg", 10.0, 1.0), ("ncc_mag_1.1", 0.0, 1.1), ("ncc_mag_1.2", 0.0, 1.2))
+#: the same for 21 x 21 templates on rocks: a 10 % step's roll (at most 4-5 deg in the pass-by, 8 deg for
+#: margin) and the magnification a 5 or 10 % range step leaves when it is not compensated (paper 2.2)
+ROCK_WARPS: tuple[tuple[str, float, float], ...] = (
+    ("rock_ncc_roll_4deg", 4.0, 1.0), ("rock_ncc_roll_8deg", 8.0, 1.0), ("rock_ncc_mag_1.05", 0.0, 1.05),
+    ("rock_ncc_mag_1.1", 0.0, 1.1))
+_ROCK_OFFSETS_PX = (-4, 0, 4)  # each rock: the 3 x 3 templates around its centre (a pick is not exact)
 _TEMPLATE_PX = 21  # the paper's template (2.7)
 _TEMPLATE_SEARCH_PX = 3
 _TEMPLATE_POINTS = 300
@@ -99,21 +106,44 @@ def psd_slope(img: np.ndarray, mask: np.ndarray) -> float:
     return float(slope)
 
 
+def _warped_ncc(img: np.ndarray, y: int, x: int, roll_deg: float, mag: float) -> float:
+    """NCC of the 21 x 21 template at (y, x) (at least 30 px from the image edge), rolled and magnified
+    about its centre, against the unwarped image around the point (best within +/-3 px)."""
+    h = _TEMPLATE_PX // 2
+    r = h + _TEMPLATE_SEARCH_PX
+    big = img[y - 30:y + 31, x - 30:x + 31]
+    m = cv2.getRotationMatrix2D((30.0, 30.0), roll_deg, mag)
+    tpl = cv2.warpAffine(big, m, (61, 61), flags=cv2.INTER_LINEAR)[30 - h:31 + h, 30 - h:31 + h]
+    win = big[30 - r:31 + r, 30 - r:31 + r]
+    return float(cv2.matchTemplate(win, tpl, cv2.TM_CCOEFF_NORMED).max())
+
+
 def template_decorrelation(img: np.ndarray, points_yx: np.ndarray) -> tuple[float, ...]:
     """Median NCC, for each of TEMPLATE_WARPS, of the 21 x 21 template at each point (y, x) (at least
     30 px from the image edge) warped about its centre, against the unwarped image around the point."""
-    h = _TEMPLATE_PX // 2
-    r = h + _TEMPLATE_SEARCH_PX
+    return tuple(float(np.median([_warped_ncc(img, int(y), int(x), roll, mag) for y, x in points_yx]))
+                 for _, roll, mag in TEMPLATE_WARPS)
+
+
+def rock_template_ncc(image: np.ndarray, rock_centres_yx: np.ndarray) -> tuple[float, ...]:
+    """For each of ROCK_WARPS, the median over rocks of each rock's median NCC of the nine 21 x 21
+    templates 4 px apart around its centre (y, x), warped about their centres. Raises `TrackingError`
+    with no rock, or a rock within 34 px of the image edge."""
+    img = np.asarray(image, dtype=np.float32)
+    centres = np.asarray(rock_centres_yx, dtype=int).reshape(-1, 2)
+    if len(centres) == 0:
+        raise TrackingError("no rock to measure the rock templates on")
+    margin = 30 + max(_ROCK_OFFSETS_PX)
+    h, w = img.shape
+    far = (centres[:, 0] < margin) | (centres[:, 0] >= h - margin) | (centres[:, 1] < margin) | (centres[:, 1] >= w - margin)
+    if far.any():
+        y, x = centres[np.argmax(far)]
+        raise TrackingError(f"rock centre ({y}, {x}) lies within {margin} px of the {w} x {h} image's edge")
     out = []
-    for _, roll_deg, mag in TEMPLATE_WARPS:
-        scores = []
-        for y, x in points_yx:
-            big = img[y - 30:y + 31, x - 30:x + 31]
-            m = cv2.getRotationMatrix2D((30.0, 30.0), roll_deg, mag)
-            tpl = cv2.warpAffine(big, m, (61, 61), flags=cv2.INTER_LINEAR)[30 - h:31 + h, 30 - h:31 + h]
-            win = big[30 - r:31 + r, 30 - r:31 + r]
-            scores.append(float(cv2.matchTemplate(win, tpl, cv2.TM_CCOEFF_NORMED).max()))
-        out.append(float(np.median(scores)))
+    for _, roll, mag in ROCK_WARPS:
+        per_rock = [np.median([_warped_ncc(img, int(y) + dy, int(x) + dx, roll, mag)
+                               for dy in _ROCK_OFFSETS_PX for dx in _ROCK_OFFSETS_PX]) for y, x in centres]
+        out.append(float(np.median(per_rock)))
     return tuple(out)
 
 
