@@ -142,7 +142,9 @@ def _sweep_table(runs: dict[str, list[TrackingRun]]) -> list[dict[str, Any]]:
             rs = runs[f"{frac:.2f}/{tag}"]
             row[f"tracked_{tag}"] = tracked_fraction(rs)
             row[f"images_{tag}"] = sum(r.images for r in rs)
-            row[f"drift_cm_{tag}"] = float(np.nanmean([100 * r.summary()["final_drift_m"] for r in rs]))
+            drifts = [100 * d for d in (r.summary()["final_drift_m"] for r in rs) if math.isfinite(d)]
+            # NaN where every run lost the target before its last image (no final drift to average)
+            row[f"drift_cm_{tag}"] = float(np.mean(drifts)) if drifts else float("nan")
             row[f"ncc_min_{tag}"] = float(min(r.summary()["ncc_min"] for r in rs))
             row[f"losses_{tag}"] = int(sum(r.summary()["tracker_losses"] for r in rs))
         rows.append(row)
