@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ground.advisory import Advisory
-from tracker.daylight import level_shadow_brightness_ratio
+from tracker.daylight import OPTICAL_DEPTH, level_shadow_brightness_ratio, skylight_to_beam
 from tracker.detector import navcam_noise_dn
 from tracker.errors import TrackingError, VttError
 from tracker.frames import azimuth_elevation, direction_from_azimuth_elevation
@@ -259,11 +259,29 @@ def sunlit_reference_dn(left: NavcamProduct, *, step_px: int = 8) -> float | Non
     return float(np.percentile(vals, SUNLIT_PERCENTILE))
 
 
+def sky_optical_depth(left: NavcamProduct) -> tuple[float, bool]:
+    """(tau, given): the product's sky optical depth, or the default sky's (tracker.daylight.OPTICAL_DEPTH)
+    with given False when the product says none (MER labels do not)."""
+    tau = left.sky_optical_depth
+    return (OPTICAL_DEPTH, False) if tau is None else (float(tau), True)
+
+
+def level_shadow_ratio(left: NavcamProduct) -> float:
+    """Level ground in shadow over level sunlit ground, at the image's own sun and sky."""
+    sun = sun_az_el_deg(left)
+    skylight = skylight_to_beam(sky_optical_depth(left)[0])
+    return level_shadow_brightness_ratio(NO_SUN_ELEVATION_DEG if sun is None else sun[1], skylight)
+
+
 def shadow_brightness_limit(left: NavcamProduct) -> float:
     """The brightness ratio (template over the sunlit terrain) below which a pick is in shadow, at the
-    image's own sun (see SHADOW_LIMIT_FRACTION)."""
-    sun = sun_az_el_deg(left)
-    shadow = level_shadow_brightness_ratio(NO_SUN_ELEVATION_DEG if sun is None else sun[1])
+    image's own sun and sky (see SHADOW_LIMIT_FRACTION): a dustier sky lights shadows more, so the
+    limit rises with the optical depth (0.57 at tau 0.5, 0.78 at 1.19, the sun 40 deg up).
+
+    Under a dusty sky and a high sun a shadow is hardly darker than dark soil: on the real sol-1869
+    frame (tau 1.19, the sun 79 deg up) 17 % of the ground lies under the limit (0.1 % at tau 0.5),
+    on sol 1900's (tau 0.82, 60 deg) 2.2 % (0.2 %); the advisory gives the shadow's expected level."""
+    shadow = level_shadow_ratio(left)
     return float(shadow + SHADOW_LIMIT_FRACTION * (1.0 - shadow))
 
 
@@ -281,11 +299,14 @@ def check_shadow(d: Designation, left: NavcamProduct, params: VttParams) -> list
     limit = shadow_brightness_limit(left)
     if ratio >= limit:
         return []
+    tau, given = sky_optical_depth(left)
+    sky = f"sky optical depth {tau:g}" + ("" if given else " assumed, the product gives none")
     return [_advisory("IN_SHADOW",
                       f"the target is {100 * (1 - ratio):.0f}% darker than the sunlit terrain of the image "
-                      f"(brightness ratio {ratio:.2f}, limit {limit:.2f} at the image's sun): it is in shadow or "
-                      f"turned away from the sun, and its look changes as the sun moves, which breaks the "
-                      f"template match", ratio, limit)]
+                      f"(brightness ratio {ratio:.2f}, limit {limit:.2f} at the image's sun, {sky}; level ground "
+                      f"in shadow would be at {level_shadow_ratio(left):.2f}): it is in shadow or turned away "
+                      f"from the sun, and its look changes as the sun moves, which breaks the template match; "
+                      f"or it is dark soil, which a brightness cannot tell from a soft shadow", ratio, limit)]
 
 
 def check_rover_shadow(d: Designation, left: NavcamProduct, local_solar_time_h: float | None) -> list[Advisory]:

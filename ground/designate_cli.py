@@ -29,6 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--site", type=float, nargs=3, metavar=("X", "Y", "Z"), help="a site-frame point, m")
     p.add_argument("--range-m", type=float, help="range for a left-only designation, m")
     p.add_argument("--local-solar-time", help="planned local solar time HH:MM for the rover-shadow check")
+    p.add_argument("--optical-depth", type=float, metavar="TAU",
+                   help="the dust's optical depth of the image's sky (the sol's Pancam tau; MER labels carry "
+                        "none) for the shadow check, 0.1-6; default the product's (a simulated scene's own), "
+                        "else 0.5")
     p.add_argument("--workspace", type=Path, help="where --scene writes its rendered products")
     p.set_defaults(func=_run)
 
@@ -55,6 +59,13 @@ def _run(args: argparse.Namespace) -> int:
     else:
         left = read_product(args.left)
         right = read_product(args.right) if args.right is not None else None
+    if args.optical_depth is not None:
+        import dataclasses
+
+        from ground.products import checked_optical_depth
+
+        tau = checked_optical_depth(args.optical_depth, "--optical-depth")
+        left = dataclasses.replace(left, sky_optical_depth=tau)
     lst = _solar_hours(args.local_solar_time)
     if args.pixel is not None:
         d = designate_pixel(left, right, (args.pixel[0], args.pixel[1]), range_m=args.range_m,

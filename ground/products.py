@@ -94,6 +94,9 @@ class NavcamProduct:
     first_line_sample, first_line : 1-based full-frame position of the first stored pixel
     pixel_averaging : (width, height) pixel-averaging factors
     label : the parsed label (pvl module) or the sidecar mapping
+    sky_optical_depth : the dust's optical depth of the sky the image was taken under, where the product
+        says (a simulated product's SIMULATION_TRUTH SKY_OPTICAL_DEPTH; MER labels carry none: the
+        planner gives the sol's, `vtt designate --optical-depth`), else None
     """
 
     path: Path
@@ -115,6 +118,7 @@ class NavcamProduct:
     first_line: int = 1
     pixel_averaging: tuple[int, int] = (1, 1)
     source_format: str = "PDS3"
+    sky_optical_depth: float | None = None
 
     @property
     def lines(self) -> int:
@@ -201,7 +205,27 @@ def _read_pds3(path: Path, head: bytes, size: int) -> NavcamProduct:
         label=label, label_camera=label_camera,
         geometry_projection_type=str(label.get("GEOMETRY_PROJECTION_TYPE", "RAW")),
         first_line_sample=x0 + 1, first_line=y0 + 1, pixel_averaging=avg, source_format="PDS3",
+        sky_optical_depth=_sky_optical_depth(label, path),
     )
+
+
+def _sky_optical_depth(label: Any, path: Path) -> float | None:
+    truth = label.get("SIMULATION_TRUTH")
+    if not isinstance(truth, Mapping) or truth.get("SKY_OPTICAL_DEPTH") is None:
+        return None
+    return checked_optical_depth(truth["SKY_OPTICAL_DEPTH"], f"{path}: SIMULATION_TRUTH.SKY_OPTICAL_DEPTH")
+
+
+def checked_optical_depth(v: Any, where: str) -> float:
+    """A sky optical depth within the range the skylight table covers (`tracker.daylight`), else a
+    `ProductError` naming `where` and the allowed range."""
+    from tracker.daylight import NET_FLUX_ZENITH0_TABLE
+
+    lo, hi = NET_FLUX_ZENITH0_TABLE[0][0], NET_FLUX_ZENITH0_TABLE[-1][0]
+    tau = _number(v, where)
+    if not lo <= tau <= hi:
+        raise ProductError(f"{where} = {tau:g}; allowed: an optical depth in [{lo:g}, {hi:g}]")
+    return tau
 
 
 def _parse_label(path: Path, head: bytes) -> Any:

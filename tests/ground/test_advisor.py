@@ -190,6 +190,19 @@ def test_pick_in_the_rovers_cast_shadow_fires_in_shadow(sim_shadow) -> None:
     assert limit == pytest.approx(0.79, abs=0.01)
 
 
+def test_the_shadow_limit_follows_the_sky_and_the_message_says_which_sky(sim_shadow) -> None:
+    """A dustier sky lights shadows more: the limit rises with the product's optical depth (a real
+    label gives none: the default sky is assumed and the advisory says so)."""
+    L = sim_shadow.left
+    assert L.sky_optical_depth == pytest.approx(0.5)  # the scene's own, carried by its label
+    limits = [advisor.shadow_brightness_limit(dataclasses.replace(L, sky_optical_depth=t)) for t in (0.3, 0.5, 1.19)]
+    assert limits == sorted(limits) and limits[1] == advisor.shadow_brightness_limit(L)
+    unknown = dataclasses.replace(L, sky_optical_depth=None)
+    assert advisor.shadow_brightness_limit(unknown) == limits[1]
+    assert advisor.sky_optical_depth(unknown) == (0.5, False)
+    assert advisor.sky_optical_depth(L) == (0.5, True)
+
+
 def test_the_shadow_limit_follows_the_sun() -> None:
     """High sun: shadows are dark and the limit low; low sun: the sky's share grows and it rises."""
     from tracker.daylight import SKYLIGHT_TO_BEAM, level_shadow_brightness_ratio

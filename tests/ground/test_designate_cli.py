@@ -99,6 +99,32 @@ def test_planned_local_solar_time_drives_the_rover_shadow_advisory(sim_shadow, c
     assert "ROVER_SHADOW" not in [a["code"] for a in noon["advisories"]]
 
 
+def test_the_sols_optical_depth_sets_the_shadow_limit(sim_shadow, capsys) -> None:
+    """A pick in the rover's cast shadow: its IN_SHADOW under the scene's own sky (its label's), then
+    under the sky a planner gives: a dustier sky lights shadows more and raises the limit; the message
+    names the sky."""
+    from scipy import ndimage
+
+    from tracker.sim.scene import OBJECT_TERRAIN
+
+    truth = sim_shadow.truth
+    deep = ndimage.binary_erosion(truth.in_shadow & (truth.object_id == OBJECT_TERRAIN), iterations=15)
+    ys, xs = np.nonzero(deep)
+    k = len(ys) // 2
+    # shadowed soil has too little texture for stereo: a left-only pick at a given range
+    args = ["--left", str(sim_shadow.left.path), "--pixel", str(xs[k]), str(ys[k]), "--range-m", "5"]
+
+    def shadow(extra: list[str]) -> dict[str, Any]:
+        return next(a for a in _run_json(capsys, [*args, *extra])["advisories"] if a["code"] == "IN_SHADOW")
+
+    own, dusty = shadow([]), shadow(["--optical-depth", "1.19"])
+    assert "sky optical depth 0.5;" in own["message"] and "assumed" not in own["message"]
+    assert "sky optical depth 1.19;" in dusty["message"]
+    assert dusty["limit"] > own["limit"] and dusty["value"] == pytest.approx(own["value"])
+    assert "--optical-depth = 9; allowed: an optical depth in [0.1, 6]" in _run_error(
+        capsys, [*args, "--optical-depth", "9"])
+
+
 def test_table_output_shows_range_and_advisories(sim_default, sim_shadow, capsys) -> None:
     x, y = target_pixel(sim_default.left)
     assert main(["designate", *_pair_args(sim_default), "--pixel", str(x), str(y)]) == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import re
 import warnings
 from pathlib import Path
 
@@ -172,6 +173,19 @@ def test_products_read_back_through_the_ground_reader(written, rendered, T_est) 
         np.testing.assert_allclose(prod.T_site_rover.translation_m, T_est.translation_m, atol=1e-8)
         assert prod.pma_az_rad == pytest.approx(img.az_rad, abs=1e-9)
         assert prod.pma_el_rad == pytest.approx(img.el_rad, abs=1e-9)
+        # the sky it was lit by travels with it (the shadow check's light)
+        assert prod.sky_optical_depth == pytest.approx(img.sky_optical_depth) == pytest.approx(0.5)
+
+
+def test_a_sky_optical_depth_outside_the_table_is_refused_naming_the_field(written, tmp_path: Path) -> None:
+    from ground import products
+
+    text = written[0].read_bytes()
+    bad = re.sub(rb"(SKY_OPTICAL_DEPTH +=) 0.5\r", rb"\1 9.0\r", text)
+    assert bad != text
+    (tmp_path / "bad.img").write_bytes(bad)
+    with pytest.raises(ProductError, match=r"SIMULATION_TRUTH.SKY_OPTICAL_DEPTH = 9; allowed: an optical depth in \[0.1, 6\]"):
+        products.read_product(tmp_path / "bad.img")
 
 
 def test_writing_replaces_atomically_and_leaves_no_temporary_files(rendered, T_est, tmp_path: Path) -> None:

@@ -276,6 +276,8 @@ def build_label(rendered: RenderedImage, *, T_site_rover_est: Pose, sol: int, lo
     L.kv("ROVER_TRUE_ORIGIN_ROTATION_QUATERNION", _vec(T_true.quaternion_sxyz))
     L.kv("REFERENCE_COORD_SYSTEM_NAME", "SITE_FRAME")
     L.kv("EXPOSURE_SCALE_DN", _num(rendered.exposure))
+    # the sky the scene lit it by (real labels carry no optical depth: a planner gives the sol's)
+    L.kv("SKY_OPTICAL_DEPTH", _num(rendered.sky_optical_depth))
     if truth.target_xy_px is not None:
         txy = truth.target_xy_px
         L.kv("TARGET_PIXEL_XY", _vec(txy))

@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 from tracker.camera import CameraModel
-from tracker.daylight import SKYLIGHT_TO_BEAM, diffuse_irradiance, skylight_to_beam
+from tracker.daylight import OPTICAL_DEPTH, SKYLIGHT_TO_BEAM, diffuse_irradiance, skylight_to_beam
 from tracker.detector import NAVCAM_GAIN_E_PER_DN, NAVCAM_MAX_DN, NAVCAM_READ_NOISE_E
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
@@ -131,6 +131,7 @@ class RenderedImage:
     sun_az_el_deg : (azimuth, elevation) of the sun in the site frame
     truth : per-pixel simulator truth
     scene_name, scene_seed, local_solar_time_h : where and when it was rendered
+    sky_optical_depth : the dust's optical depth of the sky it was lit by
     auto_exposure_dn : the DN the auto exposure put its percentile at
     """
 
@@ -150,6 +151,7 @@ class RenderedImage:
     scene_name: str = ""
     scene_seed: int = 0
     local_solar_time_h: float | None = None
+    sky_optical_depth: float = OPTICAL_DEPTH
     auto_exposure_dn: float = 2000.0
 
     @property
@@ -422,7 +424,7 @@ class Renderer:
             sun_az_el_deg=(sun.azimuth_deg, sun.elevation_deg),
             truth=self._truth(T, cam, ids, rng_m, shadow), scene_name=self.scene.name,
             scene_seed=self.scene.seed, local_solar_time_h=sun.local_solar_time_h,
-            auto_exposure_dn=self.sensor.target_dn)
+            sky_optical_depth=float(sun.optical_depth), auto_exposure_dn=self.sensor.target_dn)
 
     def _truth(self, T: Pose, cam: CameraModel, ids: np.ndarray, rng_m: np.ndarray, shadow: np.ndarray) -> RenderTruth:
         p_rover = T.inverse().apply(self.scene.target.p_site_m)
