@@ -280,7 +280,8 @@ def shadow_brightness_limit(left: NavcamProduct) -> float:
 
     Under a dusty sky and a high sun a shadow is hardly darker than dark soil: on the real sol-1869
     frame (tau 1.19, the sun 79 deg up) 17 % of the ground lies under the limit (0.1 % at tau 0.5),
-    on sol 1900's (tau 0.82, 60 deg) 2.2 % (0.2 %); the advisory gives the shadow's expected level."""
+    on sol 1900's (tau 0.82, 60 deg) 2.2 % (0.2 %) (`python tests/sim/bench_light.py`); the advisory
+    gives the shadow's expected level."""
     shadow = level_shadow_ratio(left)
     return float(shadow + SHADOW_LIMIT_FRACTION * (1.0 - shadow))
 

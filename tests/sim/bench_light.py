@@ -13,6 +13,7 @@ nothing). Each line is a figure quoted in tracker/sim/render.py, ground/advisor.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import tempfile
 from pathlib import Path
@@ -78,6 +79,20 @@ def main() -> int:
             right = np.mean(v < limit) if flagged else np.mean(v >= limit)
             print(f"  {label} ground: 1/50/99th percentiles {p1:.3f} / {p50:.3f} / {p99:.3f}; "
                   f"{100 * right:.1f} % on the right side of the limit")
+    print("real frames: share of the ground (21 x 21 means every 8 px over the sunlit reference) under the "
+          "IN_SHADOW limit, at the default sky and at the sol's")
+    for name, (r0, r1) in REAL_GROUND_ROWS.items():
+        product = read_product(DEFAULT_DATA_DIR / name)
+        ref = sunlit_reference_dn(product)
+        assert ref is not None
+        box = ndimage.uniform_filter(np.asarray(product.image, dtype=np.float32), 21) / ref
+        v = box[max(r0, 20):min(r1, 1004):8, 20:1004:8]
+        shares = []
+        for tau in (None, REAL_OPTICAL_DEPTH[name]):
+            limit = advisor.shadow_brightness_limit(dataclasses.replace(product, sky_optical_depth=tau))
+            shares.append(f"{limit:.2f}: {100 * np.mean(v < limit):.1f} %")
+        print(f"  {name} (sun {sun_az_el_deg(product)[1]:.0f} deg up): limit tau 0.5 {shares[0]}, "
+              f"tau {REAL_OPTICAL_DEPTH[name]:g} {shares[1]}")
     return 0
 
 
