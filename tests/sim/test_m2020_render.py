@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tracker.sim.m2020_render import M2020NavcamPair, M2020NavcamRig
+from tracker.sim.m2020_render import M2020Pair, M2020Rig
 from tracker.sim.m2020_writer import DN8_MAX, DN12_MAX, M2020Observation, write_pair
 
 REAL_NLF = "NLF_0670_0726421423_362ECM_N0320604NCAM08111_01_095J01.png"
@@ -21,12 +21,12 @@ NAME_RE = re.compile(r"^N([LR])F_\d{4}_\d{10}_\d{3}ECM_N\d{7}NCAM\d{5}_01_095J01
 
 
 @pytest.fixture(scope="module")
-def pair() -> M2020NavcamPair:
-    return M2020NavcamPair.packaged()
+def pair() -> M2020Pair:
+    return M2020Pair.packaged()
 
 
 @pytest.fixture(scope="module")
-def small_pair(pair: M2020NavcamPair) -> M2020NavcamPair:
+def small_pair(pair: M2020Pair) -> M2020Pair:
     """The packaged pair binned 4 x 4 further (320 x 240 px, scale_factor 16): a stand-in the test renders
     in a second, written and read back through the same code as the 1280 x 960 pair."""
     return dataclasses.replace(pair, left=pair.left.downsampled(4), right=pair.right.downsampled(4), scale_factor=16)
@@ -34,7 +34,7 @@ def small_pair(pair: M2020NavcamPair) -> M2020NavcamPair:
 
 @pytest.fixture(scope="module")
 def written(default_scene, default_renderer, small_pair, tmp_path_factory):
-    rig = M2020NavcamRig.build(default_scene, 1, renderer=default_renderer, pair=small_pair)
+    rig = M2020Rig.build(default_scene, 1, renderer=default_renderer, pair=small_pair)
     left, right = rig.render_pair(default_scene.rover_start, downlink=True)
     obs = M2020Observation(sol=12, site=3, drive=140, rover_xyz_site_m=(1.5, -2.0, 0.25))
     out = tmp_path_factory.mktemp("m2020")

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -15,9 +14,17 @@ import numpy as np
 from tracker.camera import CameraModel
 from tracker.errors import SceneError
 from tracker.frames import Pose
-from tracker.sim.error_sources import ErrorSources, icer_like
-from tracker.sim.render import FixedCameraShot, RenderedImage, Renderer
-from tracker.support.safe_yaml import load_yaml_text
+from tracker.sim.error_sources import ErrorSources
+from tracker.sim.fixed_pair import (
+    FixedShot,
+    PairDraws,
+    checked_baseline,
+    moved_along_hx,
+    packaged_camera_file,
+    render_fixed_pair,
+    true_pair,
+)
+from tracker.sim.render import RenderedImage, Renderer
 
 #: the packaged front Hazcam calibration (`tracker/sim/cameras/`), measured on the named real label
 FRONT_HAZCAM_MODEL_FILE = "mer1_front_hazcam.yaml"
@@ -53,17 +60,13 @@ class HazcamPair:
         `stereo_baseline_m` along the left model's image x axis (see the file for why)."""
         try:
             left = CameraModel.from_dict(d["left"])
-            baseline = float(d["stereo_baseline_m"])
             instrument, host = str(d["instrument"]), str(d["instrument_host_id"])
         except (KeyError, TypeError, ValueError) as err:
             raise SceneError(f"{source}: a Hazcam camera file needs left, stereo_baseline_m, instrument and "
                              f"instrument_host_id: {err}") from err
-        if not 0.01 <= baseline <= 1.0:
-            raise SceneError(f"{source}: stereo_baseline_m {baseline} is not allowed; allowed 0.01..1.0")
-        hx = left.Hx / float(np.linalg.norm(left.Hx))  # the label's 6-digit A leaves Hx 1e-8 off unit
-        right = dataclasses.replace(left, C=left.C + baseline * hx)
-        return HazcamPair(left=left, right=right, instrument=instrument, instrument_host_id=host,
-                          baseline_m=baseline, source=str(d.get("source_product", source)))
+        baseline = checked_baseline(d, source, (0.01, 1.0))
+        return HazcamPair(left=left, right=moved_along_hx(left, baseline), instrument=instrument,
+                          instrument_host_id=host, baseline_m=baseline, source=str(d.get("source_product", source)))
 
     @staticmethod
     def rear_mer1() -> HazcamPair:
@@ -86,9 +89,7 @@ class HazcamPair:
     @staticmethod
     def front_mer1() -> HazcamPair:
         """Opportunity's front Hazcams (left: the real sol-1214 EDR's model; right: the 10 cm baseline)."""
-        path = resources.files("tracker.sim") / "cameras" / FRONT_HAZCAM_MODEL_FILE
-        return HazcamPair.from_mapping(load_yaml_text(path.read_text(encoding="utf-8"), source=str(path)),
-                                       str(path))
+        return HazcamPair.from_mapping(*packaged_camera_file(FRONT_HAZCAM_MODEL_FILE))
 
 
 @dataclass
@@ -106,12 +107,9 @@ class HazcamRig:
 
     @staticmethod
     def build(scene: Any, seed: int, *, pair: HazcamPair | None = None, renderer: Renderer | None = None) -> HazcamRig:
-        errors: ErrorSources = getattr(scene, "errors", None) or ErrorSources.ideal()
         flight = pair if pair is not None else HazcamPair.front_mer1()
         # a stream of its own: the Navcam rig's draws ([seed, 12, 1], [seed, 12, 2]) are not disturbed by these
-        stream = _ERROR_STREAMS.get(flight.instrument, 3)
-        true_l, true_r = errors.true_fixed_pair(flight.left, flight.right,
-                                                np.random.default_rng([int(seed), 12, stream]))
+        errors, true_l, true_r = true_pair(scene, seed, (flight.left, flight.right), _draws(flight.instrument))
         return HazcamRig(renderer=renderer if renderer is not None else Renderer(scene), flight=flight,
                          true_left=true_l, true_right=true_r, errors=errors, seed=int(seed))
 
@@ -120,25 +118,14 @@ class HazcamRig:
                     ) -> tuple[RenderedImage, RenderedImage]:
         """Left and right images through the TRUE Hazcams, labelled with the flight models; (az, el) is
         where the PMA stands (its shadow). downlink : compressed at `downlink_bits_per_pixel`."""
-        out = []
-        chunks = Renderer.camera_chunks(self.true_left) + Renderer.camera_chunks(self.true_right)
-        done = [0]
+        shot = FixedShot(flight=(self.flight.left, self.flight.right), true=(self.true_left, self.true_right),
+                         instrument=self.flight.instrument, instrument_host_id=self.flight.instrument_host_id,
+                         draws=_draws(self.flight.instrument), az_el_rad=(az_rad, el_rad))
+        return render_fixed_pair(self.renderer, T_site_rover_true, shot, errors=self.errors,
+                                 image_index=image_index, downlink=downlink, progress=progress)
 
-        def tick() -> None:
-            done[0] += 1
-            if progress is not None:
-                progress(done[0], chunks)
 
-        for k, (eye, true, flight) in enumerate((("LEFT", self.true_left, self.flight.left),
-                                                  ("RIGHT", self.true_right, self.flight.right))):
-            eyes = _NOISE_EYES.get(self.flight.instrument, _NOISE_EYES["FRONT_HAZCAM"])
-            shot = FixedCameraShot(camera=true, eye_name=eye, eye=eyes[k], az_rad=az_rad, el_rad=el_rad,
-                                   image_index=image_index, ifov_rad=1.0 / float(true.hs))
-            img = self.renderer.render_fixed_camera(T_site_rover_true, shot, tick=tick)
-            pixels = img.image
-            if downlink and self.errors.downlink_bits_per_pixel is not None:
-                pixels = icer_like(pixels, self.errors.downlink_bits_per_pixel)
-            out.append(dataclasses.replace(img, image=pixels, camera=flight, full_camera=flight,
-                                           instrument=self.flight.instrument,
-                                           instrument_host_id=self.flight.instrument_host_id))
-        return out[0], out[1]
+def _draws(instrument: str) -> PairDraws:
+    """The noise eyes and calibration-error stream of a Hazcam pair (the front pair's for an unknown one)."""
+    return PairDraws(noise_eyes=_NOISE_EYES.get(instrument, _NOISE_EYES["FRONT_HAZCAM"]),
+                     error_stream=_ERROR_STREAMS.get(instrument, 3))

@@ -1,5 +1,5 @@
-"""`vtt render --rover m2020`: render a simulated Perseverance Navcam pair of a scene and write it as a
-raw-image release (`tracker.sim.m2020_writer`); called from `tracker.sim.cli`."""
+"""`vtt render --rover m2020`: render a simulated Perseverance Navcam or front Hazcam pair of a scene and
+write it as a raw-image release (`tracker.sim.m2020_writer`); called from `tracker.sim.cli`."""
 
 from __future__ import annotations
 
@@ -19,8 +19,11 @@ SIM_SITE, SIM_DRIVE = 1, 0
 
 def check_m2020_args(args: argparse.Namespace) -> None:
     """Refuse what the M2020 pair does not take, naming the option and what is allowed."""
-    if args.camera != "navcam":
-        raise TrackingError(f"--camera {args.camera} is not allowed with --rover m2020; allowed: navcam")
+    from tracker.sim.m2020_render import M2020_CAMERA_FILES
+
+    if args.camera not in M2020_CAMERA_FILES:
+        raise TrackingError(f"--camera {args.camera} is not allowed with --rover m2020; allowed: "
+                            f"{', '.join(M2020_CAMERA_FILES)}")
     for attr, flag in MER_ONLY_OPTIONS:
         if getattr(args, attr) is not None:
             raise TrackingError(f"{flag} is not allowed with --rover m2020: the pair is rendered full-frame at "
@@ -36,14 +39,14 @@ def render_m2020(args: argparse.Namespace) -> dict[str, Any]:
     """Render and write the pair; what `vtt render --json` prints."""
     from tqdm import tqdm
 
-    from tracker.sim.m2020_render import M2020NavcamRig
+    from tracker.sim.m2020_render import M2020Pair, M2020Rig
     from tracker.sim.m2020_writer import M2020Observation, write_pair
     from tracker.sim.scene import load_scene
 
     check_m2020_args(args)
     out = check_output_folder(args.out, error=ProductError)  # before seconds of rendering
     scene = load_scene(args.scene)
-    rig = M2020NavcamRig.build(scene, args.seed)
+    rig = M2020Rig.build(scene, args.seed, pair=M2020Pair.packaged(args.camera))
     T = scene.rover_start
     bar = tqdm(total=0, desc="render", unit="chunk", file=sys.stderr, disable=None, leave=False)
 

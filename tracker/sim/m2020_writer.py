@@ -1,6 +1,7 @@
-"""Write a simulated Perseverance Navcam pair as the raw-image site publishes one: per eye an 8-bit RGB
-PNG and its `<stem>-metadata.json` with the keys `ground.m2020_products` reads, named in the site's
-pattern (NLF_/NRF_<sol>_<sclk>_<ms>ECM_N<site><drive>NCAM<seq>_01_095J01); and, beside them, the
+"""Write a simulated Perseverance Navcam or front Hazcam pair as the raw-image site publishes one: per eye
+an 8-bit RGB PNG and its `<stem>-metadata.json` with the keys `ground.m2020_products` reads, named in the
+site's pattern (NLF_/NRF_<sol>_<sclk>_<ms>ECM_N<site><drive>NCAM<seq>_01_095J01, FLF_/FRF_... FHAZ<seq>
+for the front Hazcams); and, beside them, the
 simulator's truth in a file of its own (`<left stem>-simulation_truth.json` and the left image's true
 rover-frame XYZ, `<left stem>-simulation_truth_xyz.npy`), which a real release has no counterpart of.
 
@@ -22,7 +23,7 @@ from tracker.camera import CameraModel
 from tracker.errors import ProductError
 from tracker.frames import Pose
 from tracker.mars import SOL_S
-from tracker.sim.m2020_render import M2020NavcamPair
+from tracker.sim.m2020_render import M2020Pair
 from tracker.sim.render import RenderedImage
 from tracker.support.atomic_file import atomic_write_bytes, atomic_write_text
 from tracker.support.output_paths import output_file
@@ -35,6 +36,10 @@ REFERENCE_SOL, REFERENCE_SCLK_S = 670, 726421425.133
 #: not at hand; the real records say decompand false, that is 8-bit values as downlinked)
 DN12_MAX, DN8_MAX = 4095, 255
 _EYE_LETTER = {"LEFT": "L", "RIGHT": "R"}
+#: per instrument: the file name's camera letter and sequence prefix, and the record's `instrument` of an
+#: eye (the real records' NAVCAM_LEFT; the front Hazcams' FRONT_HAZCAM_LEFT_A, string A as the reader
+#: `ground.m2020_products` takes it)
+_NAMES = {"NAVCAM": ("N", "NCAM", "NAVCAM_{eye}"), "FRONT_HAZCAM": ("F", "FHAZ", "FRONT_HAZCAM_{eye}_A")}
 
 
 @dataclass(frozen=True)
@@ -53,13 +58,15 @@ class M2020Observation:
         return REFERENCE_SCLK_S + (self.sol - REFERENCE_SOL) * SOL_S
 
 
-def product_stem(eye: str, obs: M2020Observation) -> str:
-    """The raw-image site's file stem: N, the eye, F, sol, sclk seconds and milliseconds, ECM, N + site
-    (3 digits) + drive (4 digits), NCAM + sequence (5 digits), then the real record's `_01_095J01` tail."""
+def product_stem(eye: str, obs: M2020Observation, instrument: str = "NAVCAM") -> str:
+    """The raw-image site's file stem: N (F for a front Hazcam), the eye, F, sol, sclk seconds and
+    milliseconds, ECM, N + site (3 digits) + drive (4 digits), NCAM (FHAZ) + sequence (5 digits), then the
+    real record's `_01_095J01` tail."""
     sclk = obs.sclk_s()
     sec, ms = int(sclk), int(round(1e3 * (sclk - int(sclk)))) % 1000
-    return (f"N{_EYE_LETTER[eye]}F_{obs.sol:04d}_{sec:010d}_{ms:03d}ECM_N{obs.site:03d}{obs.drive:04d}"
-            f"NCAM{obs.sequence:05d}_01_095J01")
+    cam, seq, _ = _NAMES[instrument]
+    return (f"{cam}{_EYE_LETTER[eye]}F_{obs.sol:04d}_{sec:010d}_{ms:03d}ECM_N{obs.site:03d}{obs.drive:04d}"
+            f"{seq}{obs.sequence:05d}_01_095J01")
 
 
 def model_component_list(cam: CameraModel) -> str:
@@ -72,7 +79,7 @@ def model_component_list(cam: CameraModel) -> str:
                      str(int(cam.mtype)), repr(float(cam.mparm))])
 
 
-def metadata_record(img: RenderedImage, pair: M2020NavcamPair, obs: M2020Observation, stem: str) -> dict[str, Any]:
+def metadata_record(img: RenderedImage, pair: M2020Pair, obs: M2020Observation, stem: str) -> dict[str, Any]:
     """The `-metadata.json` record of one eye: the keys of a real record that the reader reads."""
     h, w = img.image.shape
     s = pair.scale_factor
@@ -80,7 +87,7 @@ def metadata_record(img: RenderedImage, pair: M2020NavcamPair, obs: M2020Observa
     return {
         "credit": "simulated (vtt render --rover m2020)", "sol": obs.sol, "imageid": stem[:-2],
         "subframe_rect": [1.0, 1.0, float(w * s), float(h * s)], "scale_factor": s,
-        "instrument": f"NAVCAM_{img.eye}", "mast_az": pair.mast_az_deg, "mast_el": pair.mast_el_deg,
+        "instrument": _NAMES[pair.instrument][2].format(eye=img.eye), "mast_az": pair.mast_az_deg, "mast_el": pair.mast_el_deg,
         "sclk": obs.sclk_s(), "sample_type": "Full", "dimension": f"({w},{h})",
         "camera_position": "(" + ",".join(repr(float(x)) for x in cam.C) + ")",
         "xyz": "(" + ",".join(repr(float(x)) for x in obs.rover_xyz_site_m) + ")",
@@ -101,7 +108,7 @@ def png_bytes(image_dn12: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def truth_record(left: RenderedImage, right: RenderedImage, pair: M2020NavcamPair, scene_name: str,
+def truth_record(left: RenderedImage, right: RenderedImage, pair: M2020Pair, scene_name: str,
                  seed: int, stems: tuple[str, str]) -> dict[str, Any]:
     """What the simulator knows and the record does not: the true pose, the true and flight models."""
     def model(c: CameraModel | None) -> dict[str, Any] | None:
@@ -118,12 +125,12 @@ def truth_record(left: RenderedImage, right: RenderedImage, pair: M2020NavcamPai
     }
 
 
-def write_pair(out: Path, left: RenderedImage, right: RenderedImage, pair: M2020NavcamPair,
+def write_pair(out: Path, left: RenderedImage, right: RenderedImage, pair: M2020Pair,
                obs: M2020Observation, *, scene_name: str, seed: int) -> dict[str, str]:
     """Write both eyes (PNG + record) and the truth files into `out`; their paths by role."""
     from tracker.sim.xyz_writer import true_xyz_m
 
-    stems = (product_stem("LEFT", obs), product_stem("RIGHT", obs))
+    stems = (product_stem("LEFT", obs, pair.instrument), product_stem("RIGHT", obs, pair.instrument))
     paths: dict[str, str] = {}
     try:
         for img, stem, role in ((left, stems[0], "left"), (right, stems[1], "right")):
