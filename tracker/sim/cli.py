@@ -82,7 +82,7 @@ def _run_scene(args: argparse.Namespace) -> int:
 
 # ----- vtt render -----------------------------------------------------------------------------------
 RENDER_CAMERAS = ("navcam", "front-hazcam", "rear-hazcam")
-RENDER_ROVERS = ("mer", "m2020")
+RENDER_ROVERS = ("mer", "msl", "m2020")
 
 def _add_render(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("render", parents=[json_option()], help="render a simulated Navcam or front Hazcam stereo pair and write left/right PDS3 products",
@@ -97,8 +97,10 @@ def _add_render(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rover", choices=RENDER_ROVERS, default="mer",
                    help="mer (the default): PDS3 products of a MER rover; m2020: a Perseverance Navcam pair as "
                         "the raw-image site publishes it (PNG + -metadata.json, NLF_/NRF_ names, CAHVORE models of "
-                        "a real record, full frame binned 4 x 4 to 1280 x 960), the truth in a -simulation_truth "
-                        ".json and .npy beside it")
+                        "a real record, full frame binned 4 x 4 to 1280 x 960; --camera navcam or front-hazcam), the "
+                        "truth in a -simulation_truth .json and .npy beside it; msl: a Curiosity pair as MSL PDS3 EDRs "
+                        "(.IMG with its ODL3 label and a detached .LBL; NAV_LEFT_B/NAV_RIGHT_B from a real RDR's model, "
+                        "or FHAZ_LEFT_A/FHAZ_RIGHT_A), the true XYZ in a -simulation_truth_xyz.npy beside it")
     p.add_argument("--camera", choices=RENDER_CAMERAS, default="navcam",
                    help="navcam (the default): the PMA's Navcam pair; front-hazcam: the body-mounted front "
                         "Hazcam pair through its CAHVORE models (Opportunity's, from a real label; the PMA "
@@ -128,14 +130,15 @@ def _run_render(args: argparse.Namespace) -> int:
     from tracker.sim.rig import SimRig
     from tracker.sim.scene import load_scene
 
-    if args.rover == "m2020":
+    if args.rover in ("m2020", "msl"):
         from tracker.sim.m2020_cli import render_m2020
+        from tracker.sim.msl_cli import render_msl
 
         if not 0 <= args.seed < 2**31:
             raise TrackingError(f"--seed {args.seed} is not allowed; allowed 0..{2**31 - 1}")
-        data = render_m2020(args)
-        rows = [(k, data[k]) for k in ("left", "right", "truth", "size_px", "mast_az_deg", "mast_el_deg",
-                                       "render_ms")]
+        data = render_m2020(args) if args.rover == "m2020" else render_msl(args)
+        rows = [(k, data[k]) for k in ("left", "right", "truth", "xyz_truth", "size_px", "mast_az_deg",
+                                       "mast_el_deg", "render_ms") if k in data]
         emit(data, args.json, rows=rows, header=["field", "value"])
         return 0
     _check_render_args(args)

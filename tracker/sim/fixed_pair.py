@@ -109,3 +109,26 @@ def render_fixed_pair(renderer: Renderer, T_site_rover_true: Pose, shot: FixedSh
         out.append(dataclasses.replace(img, image=pixels, camera=shot.flight[k], full_camera=shot.flight[k],
                                        instrument=shot.instrument, instrument_host_id=shot.instrument_host_id))
     return out[0], out[1]
+
+
+def render_with_progress(render: Callable[[Callable[[int, int], None]], Any]) -> tuple[Any, float]:
+    """(what `render(progress)` returns, its wall time in ms), a progress bar on stderr meanwhile (for the
+    `vtt render` commands of the fixed pairs)."""
+    import sys
+    import time
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=0, desc="render", unit="chunk", file=sys.stderr, disable=None, leave=False)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    t0 = time.perf_counter()
+    try:
+        result = render(progress)
+    finally:
+        bar.close()
+    return result, 1e3 * (time.perf_counter() - t0)

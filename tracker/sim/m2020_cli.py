@@ -4,8 +4,6 @@ write it as a raw-image release (`tracker.sim.m2020_writer`); called from `track
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from typing import Any
 
 from tracker.errors import ProductError, TrackingError
@@ -37,8 +35,7 @@ def check_m2020_args(args: argparse.Namespace) -> None:
 
 def render_m2020(args: argparse.Namespace) -> dict[str, Any]:
     """Render and write the pair; what `vtt render --json` prints."""
-    from tqdm import tqdm
-
+    from tracker.sim.fixed_pair import render_with_progress
     from tracker.sim.m2020_render import M2020Pair, M2020Rig
     from tracker.sim.m2020_writer import M2020Observation, write_pair
     from tracker.sim.scene import load_scene
@@ -48,19 +45,8 @@ def render_m2020(args: argparse.Namespace) -> dict[str, Any]:
     scene = load_scene(args.scene)
     rig = M2020Rig.build(scene, args.seed, pair=M2020Pair.packaged(args.camera))
     T = scene.rover_start
-    bar = tqdm(total=0, desc="render", unit="chunk", file=sys.stderr, disable=None, leave=False)
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-
-    t0 = time.perf_counter()
-    try:
-        left, right = rig.render_pair(T, image_index=args.image_index, progress=progress, downlink=True)
-    finally:
-        bar.close()
-    render_ms = 1e3 * (time.perf_counter() - t0)
+    (left, right), render_ms = render_with_progress(
+        lambda progress: rig.render_pair(T, image_index=args.image_index, progress=progress, downlink=True))
     t = T.translation_m
     obs = M2020Observation(sol=int(args.sol), site=SIM_SITE, drive=SIM_DRIVE,
                            rover_xyz_site_m=(float(t[0]), float(t[1]), float(t[2])))

@@ -48,6 +48,11 @@ EQUALS_COLUMN = 31
 REAL_DIGITS = 10
 
 
+class Text(str):
+    """A string written as "text" (double quotes) whatever it holds: a pointer's file name, as PDS3 writes
+    it (`^IMAGE = ("FILE.IMG", 25)`), which the encoder would otherwise write as a 'symbol'."""
+
+
 class PdsLabelEncoder(pvl.encoder.PDSLabelEncoder):
     """pvl's PDS3 label encoder with the project's fixes and layout (see the module docstring)."""
 
@@ -71,6 +76,10 @@ class PdsLabelEncoder(pvl.encoder.PDSLabelEncoder):
 
     def encode_string(self, value: Any) -> str:
         s = str(value)
+        if isinstance(value, Text):
+            if '"' in s:
+                raise ValueError(f"a text value cannot hold a double quote: {s[:40]!r}")
+            return f'"{s}"'
         bare = str(super().encode_string(s))
         if bare == s and s and (s.upper() in self.grammar.reserved_keywords
                                 or not isinstance(self.decoder.decode_simple_value(s), str)):
@@ -169,16 +178,21 @@ def _refused_keyword(module: Mapping[str, Any], encoder: PdsLabelEncoder, where:
     return ""
 
 
-def attached_label(body: pvl.PVLModule, *, record_bytes: int, data_records: int, pointer: str = "IMAGE") -> bytes:
+def attached_label(body: pvl.PVLModule, *, record_bytes: int, data_records: int, pointer: str = "IMAGE",
+                   version: tuple[str, str] = ("PDS_VERSION_ID", "PDS3")) -> bytes:
     """The label of an attached-label file, padded with spaces to whole records of `record_bytes`: the record
     keywords, the pointer `^<pointer>` to the first data record, then `body`. The label states its own
-    length (LABEL_RECORDS, FILE_RECORDS, the pointer), so its record count is iterated to a fixed point."""
-    clash = [k for k in (*RECORD_KEYWORDS, f"^{pointer}") if k in body]
+    length (LABEL_RECORDS, FILE_RECORDS, the pointer), so its record count is iterated to a fixed point.
+    version : the first statement, PDS_VERSION_ID = PDS3, or ODL_VERSION_ID = ODL3 for the ODL label MSL's
+    images carry inside beside a detached PDS3 label."""
+    if version not in (("PDS_VERSION_ID", "PDS3"), ("ODL_VERSION_ID", "ODL3")):
+        raise ProductError(f"label version {version} is not allowed; allowed: PDS_VERSION_ID = PDS3, ODL_VERSION_ID = ODL3")
+    clash = [k for k in (*RECORD_KEYWORDS, "ODL_VERSION_ID", f"^{pointer}") if k in body]
     if clash:
         raise ProductError(f"label body sets {', '.join(clash)}: the label layer writes those itself")
     label_records = 1
     for _ in range(10):
-        head = [("PDS_VERSION_ID", "PDS3"), ("RECORD_TYPE", "FIXED_LENGTH"), ("RECORD_BYTES", record_bytes),
+        head = [version, ("RECORD_TYPE", "FIXED_LENGTH"), ("RECORD_BYTES", record_bytes),
                 ("FILE_RECORDS", label_records + data_records), ("LABEL_RECORDS", label_records),
                 (f"^{pointer}", label_records + 1)]
         raw = encode_label(label_module([*head, *body.items()])).encode("ascii")
@@ -190,12 +204,14 @@ def attached_label(body: pvl.PVLModule, *, record_bytes: int, data_records: int,
 
 
 def write_attached_product(path: str | Path, body: pvl.PVLModule, *, record_bytes: int, data: bytes,
-                           what: str, pointer: str = "IMAGE") -> Path:
+                           what: str, pointer: str = "IMAGE",
+                           version: tuple[str, str] = ("PDS_VERSION_ID", "PDS3")) -> Path:
     """Write a PDS3 file at `path`, atomically: `attached_label(body)` and then `data` (whole records of
     `record_bytes`). `what` names the product in errors. Returns the path written."""
     if record_bytes < 1 or len(data) % record_bytes:
         raise ProductError(f"{what}: {len(data)} data bytes are not whole records of {record_bytes} bytes")
-    raw = attached_label(body, record_bytes=record_bytes, data_records=len(data) // record_bytes, pointer=pointer)
+    raw = attached_label(body, record_bytes=record_bytes, data_records=len(data) // record_bytes, pointer=pointer,
+                         version=version)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     try:

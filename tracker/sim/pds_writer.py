@@ -153,7 +153,7 @@ def build_label(rendered: RenderedImage, spec: EdrSpec) -> pvl.PVLModule:
         ("INSTRUMENT_STATE_PARMS", group(_instrument_state(rendered))),
         ("ROVER_DERIVED_GEOMETRY_PARMS", group(_rover_derived_geometry(rendered, rmc))),
         ("SITE_DERIVED_GEOMETRY_PARMS", group(_site_derived_geometry(rendered, spec))),
-        ("SIMULATION_TRUTH", group(_simulation_truth(rendered))),
+        ("SIMULATION_TRUTH", group(simulation_truth(rendered))),
         ("IMAGE", data_object(_image_object(rendered))),
     ])
 
@@ -228,7 +228,7 @@ def _site_derived_geometry(rendered: RenderedImage, spec: EdrSpec) -> Items:
             ("SOLAR_AZIMUTH", quantity(sun_az, "deg")), ("SOLAR_ELEVATION", quantity(sun_el, "deg"))]
 
 
-def _simulation_truth(rendered: RenderedImage) -> Items:
+def simulation_truth(rendered: RenderedImage) -> Items:
     """The simulator's truth: the true pose, the scene and sky, the target and the camera that really took
     the pixels (true calibration and head angles; rover frame, this product's pixels)."""
     truth, T_true = rendered.truth, rendered.T_site_rover_true

@@ -1,0 +1,67 @@
+"""`vtt render --rover msl`: render a simulated Curiosity Navcam or front Hazcam pair of a scene and write
+it as MSL PDS3 EDRs (`tracker.sim.msl_writer`); called from `tracker.sim.cli`."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from tracker.errors import ProductError, TrackingError
+from tracker.support.output_paths import check_output_folder
+
+#: the options of `vtt render` that only the MER rig takes (its PMA and subframes)
+MER_ONLY_OPTIONS = (("subframe", "--subframe"), ("pma_az_deg", "--pma-az-deg"), ("pma_el_deg", "--pma-el-deg"))
+#: the motion counter of a simulated pair: the scene's start is the first position of site 1; the RSM
+#: counter 1, the mast at its one pointing (SITE, DRIVE, POSE, ARM, CHIMRA, DRILL, RSM, HGA, DRT, IC)
+SIM_MOTION_COUNTER = (1, 0, 0, 0, 0, 0, 1, 0, 0, 0)
+
+
+def check_msl_args(args: argparse.Namespace) -> None:
+    """Refuse what the MSL pairs do not take, naming the option and what is allowed."""
+    from tracker.sim.msl_render import MSL_CAMERA_FILES
+    from tracker.sim.msl_writer import MAX_SOL
+
+    if args.camera not in MSL_CAMERA_FILES:
+        raise TrackingError(f"--camera {args.camera} is not allowed with --rover msl; allowed: "
+                            f"{', '.join(MSL_CAMERA_FILES)}")
+    for attr, flag in MER_ONLY_OPTIONS:
+        if getattr(args, attr) is not None:
+            raise TrackingError(f"{flag} is not allowed with --rover msl: the pair is rendered full-frame at "
+                                "its label's pointing")
+    if args.xyz:
+        raise TrackingError("--xyz is not allowed with --rover msl: the true XYZ is always written, beside "
+                            "the pair (-simulation_truth_xyz.npy)")
+    if not 0 <= args.sol <= MAX_SOL:
+        raise TrackingError(f"--sol {args.sol} is not allowed with --rover msl; allowed 0..{MAX_SOL} (the "
+                            "product id's nine sclk digits)")
+
+
+def render_msl(args: argparse.Namespace) -> dict[str, Any]:
+    """Render and write the pair; what `vtt render --json` prints."""
+    import numpy as np
+
+    from tracker.sim.fixed_pair import render_with_progress
+    from tracker.sim.msl_render import MslPair, MslRig
+    from tracker.sim.msl_writer import MslObservation, write_pair
+    from tracker.sim.scene import load_scene
+
+    check_msl_args(args)
+    out = check_output_folder(args.out, error=ProductError)  # before seconds of rendering
+    scene = load_scene(args.scene)
+    rig = MslRig.build(scene, args.seed, pair=MslPair.packaged(args.camera))
+    T = scene.rover_start
+    (left, right), render_ms = render_with_progress(
+        lambda progress: rig.render_pair(T, image_index=args.image_index, progress=progress, downlink=True))
+    obs = MslObservation(sol=int(args.sol), motion_counter=SIM_MOTION_COUNTER, T_site_rover_est=T,
+                         sequence=int(args.image_index) + 1)
+    paths = write_pair(out, left, right, rig.flight, obs)
+    az, el = rig.flight.mast_az_el_rad
+    return {
+        "scene": scene.name, "rover": "msl", "camera": args.camera, "seed": int(args.seed),
+        "errors": scene.errors.mode if getattr(scene, "errors", None) is not None else "ideal",
+        "left": paths["left"], "right": paths["right"], "xyz_truth": paths["xyz_truth"],
+        "mast_az_deg": float(np.degrees(az)), "mast_el_deg": float(np.degrees(el)),
+        "size_px": [int(left.image.shape[1]), int(left.image.shape[0])],
+        "target_xy_px": {"left": left.truth.target_xy_px, "right": right.truth.target_xy_px},
+        "render_ms": render_ms,
+    }
