@@ -117,7 +117,7 @@ def test_pixel_to_ray_round_trip_through_the_true_camera(written) -> None:
 
 
 @pytest.mark.parametrize(("argv", "names"), [
-    (["--camera", "front-hazcam"], "--camera front-hazcam"),
+    (["--camera", "rear-hazcam"], "--camera rear-hazcam"),
     (["--subframe", "10", "10"], "--subframe"),
     (["--xyz"], "--xyz"),
 ])
