@@ -110,9 +110,11 @@ def detector_model(d: Any, source: str) -> CameraModel:
                          "are not allowed; allowed a ratio in 0.1..100 and sides of 1..20000 px")
     a = base.A / float(np.linalg.norm(base.A))
     cx, cy = float(base.H @ a), float(base.V @ a)
-    # x' = s (x - cx) + cx' for x = (P - C).H / (P - C).A: H' = s H + (cx' - s cx) A, and so for V
+    # x' = s (x - cx) + cx' for x = (P - C).H / (P - C).A: H' = s H + (cx' - s cx) A (the model's own A,
+    # a label's 6-digit one 1e-8 off unit, so the map is exact), and so for V
     tx, ty = (width - 1) / 2.0 - s * cx, (height - 1) / 2.0 - s * cy
-    return dataclasses.replace(base, H=s * base.H + tx * a, V=s * base.V + ty * a, width_px=width, height_px=height)
+    return dataclasses.replace(base, H=s * base.H + tx * base.A, V=s * base.V + ty * base.A, width_px=width,
+                               height_px=height)
 
 
 @dataclass
