@@ -105,7 +105,9 @@ def _add_render(subparsers: argparse._SubParsersAction) -> None:
                    help="navcam (the default): the PMA's Navcam pair; front-hazcam: the body-mounted front "
                         "Hazcam pair through its CAHVORE models (Opportunity's, from a real label; the PMA "
                         "stands at the target's pointing, which only its shadow shows); rear-hazcam: the rear "
-                        "pair, the front one turned 180 deg about the rover's z axis (an estimated mounting)")
+                        "pair, the front one turned 180 deg about the rover's z axis (an estimated mounting). With "
+                        "--rover msl or m2020: navcam or front-hazcam (docs/simulator.md says where each model "
+                        "comes from)")
     aim = p.add_mutually_exclusive_group()
     aim.add_argument("--look-at-target", action="store_true",
                      help="point the PMA so the target is at the left image centre (the default)")
@@ -131,16 +133,7 @@ def _run_render(args: argparse.Namespace) -> int:
     from tracker.sim.scene import load_scene
 
     if args.rover in ("m2020", "msl"):
-        from tracker.sim.m2020_cli import render_m2020
-        from tracker.sim.msl_cli import render_msl
-
-        if not 0 <= args.seed < 2**31:
-            raise TrackingError(f"--seed {args.seed} is not allowed; allowed 0..{2**31 - 1}")
-        data = render_m2020(args) if args.rover == "m2020" else render_msl(args)
-        rows = [(k, data[k]) for k in ("left", "right", "truth", "xyz_truth", "size_px", "mast_az_deg",
-                                       "mast_el_deg", "render_ms") if k in data]
-        emit(data, args.json, rows=rows, header=["field", "value"])
-        return 0
+        return _run_fixed_pair_render(args)
     _check_render_args(args)
     out = check_output_folder(args.out, error=ProductError)  # before seconds of rendering
     scene = load_scene(args.scene)
@@ -177,6 +170,20 @@ def _run_render(args: argparse.Namespace) -> int:
             ("size px", data["size_px"]), ("left first pixel", data["left_first_pixel_xy"]),
             ("right first pixel", data["right_first_pixel_xy"]),
             ("target pixel left", left.truth.target_xy_px), ("render ms", render_ms)]
+    emit(data, args.json, rows=rows, header=["field", "value"])
+    return 0
+
+
+def _run_fixed_pair_render(args: argparse.Namespace) -> int:
+    """`vtt render --rover m2020|msl`: a pair fixed at its packaged model's pointing, in that rover's format."""
+    from tracker.sim.m2020_cli import render_m2020
+    from tracker.sim.msl_cli import render_msl
+
+    if not 0 <= args.seed < 2**31:
+        raise TrackingError(f"--seed {args.seed} is not allowed; allowed 0..{2**31 - 1}")
+    data = render_m2020(args) if args.rover == "m2020" else render_msl(args)
+    rows = [(k, data[k]) for k in ("left", "right", "truth", "xyz_truth", "size_px", "mast_az_deg",
+                                   "mast_el_deg", "render_ms") if k in data]
     emit(data, args.json, rows=rows, header=["field", "value"])
     return 0
 
