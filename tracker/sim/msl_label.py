@@ -22,7 +22,7 @@ import numpy as np
 from tracker.frames import Pose, azimuth_elevation
 from tracker.sim.mer_label import Items, model_items
 from tracker.sim.pds3_label import Text, data_object, group, label_module, quantity, vector
-from tracker.sim.pds_writer import format_local_solar_time, simulation_truth
+from tracker.sim.pds_writer import format_local_solar_time, instrument_state, simulation_truth
 from tracker.sim.render import RenderedImage
 
 #: ROVER_MOTION_COUNTER_NAME of every MSL label (the sol-3423 RDR; `ground.msl_products.RMC_NAMES`)
@@ -86,7 +86,7 @@ def label_body(rendered: RenderedImage, spec: MslEdrSpec, style: LabelStyle) -> 
                                         ("REFERENCE_COORD_SYSTEM_NAME", "ROVER_NAV_FRAME"),
                                         ("REFERENCE_COORD_SYSTEM_INDEX", rmc)])))
     items += [
-        ("INSTRUMENT_STATE_PARMS", group(_instrument_state(rendered))),
+        ("INSTRUMENT_STATE_PARMS", group(instrument_state(rendered))),
         ("SUBFRAME_REQUEST_PARMS", group([
             ("SOURCE_ID", "GND"), ("GROUP_APPLICABILITY_FLAG", False), ("SUBFRAME_TYPE", "NONE"),
             ("FIRST_LINE", 1), ("FIRST_LINE_SAMPLE", 1), ("LINES", rendered.image.shape[0]),
@@ -136,17 +136,6 @@ def _coordinate_system(name: str, rmc: list[int], T_parent_frame: Pose) -> Items
             ("ORIGIN_OFFSET_VECTOR", vector(T_parent_frame.translation_m)),
             ("ORIGIN_ROTATION_QUATERNION", vector(T_parent_frame.quaternion_sxyz)),
             ("POSITIVE_AZIMUTH_DIRECTION", "CLOCKWISE"), ("POSITIVE_ELEVATION_DIRECTION", "UP")]
-
-
-def _instrument_state(rendered: RenderedImage) -> Items:
-    full = rendered.full_camera
-    internals = full.internals()
-    return [("AZIMUTH_FOV", quantity(np.degrees(internals.hfov_rad), "deg")),
-            ("ELEVATION_FOV", quantity(np.degrees(internals.vfov_rad), "deg")),
-            ("DETECTOR_FIRST_LINE", 1), ("DETECTOR_LINES", full.height_px),
-            ("EXPOSURE_DURATION", quantity(rendered.exposure_ms, "ms")), ("INSTRUMENT_MODE_ID", Text("FULL_FRAME")),
-            ("PIXEL_AVERAGING_HEIGHT", 1), ("PIXEL_AVERAGING_WIDTH", 1),
-            ("SAMPLE_BIT_METHOD", "NONE"), ("SAMPLE_BIT_MODE_ID", Text("NONE"))]
 
 
 def _derived_geometry(rendered: RenderedImage, T_frame_rover: Pose, frame: str, index: Any) -> Items:

@@ -150,7 +150,7 @@ def build_label(rendered: RenderedImage, spec: EdrSpec) -> pvl.PVLModule:
             ("SUBFRAME_TYPE", "GROUND COMMANDED" if is_sub else "NONE"),
             ("FIRST_LINE", y0 + 1), ("FIRST_LINE_SAMPLE", x0 + 1),
             ("LINES", rendered.image.shape[0]), ("LINE_SAMPLES", rendered.image.shape[1])])),
-        ("INSTRUMENT_STATE_PARMS", group(_instrument_state(rendered))),
+        ("INSTRUMENT_STATE_PARMS", group(instrument_state(rendered))),
         ("ROVER_DERIVED_GEOMETRY_PARMS", group(_rover_derived_geometry(rendered, rmc))),
         ("SITE_DERIVED_GEOMETRY_PARMS", group(_site_derived_geometry(rendered, spec))),
         ("SIMULATION_TRUTH", group(simulation_truth(rendered))),
@@ -202,7 +202,7 @@ def _observation_request(rendered: RenderedImage, eye: str) -> Items:
             ("INSTRUMENT_COORDINATE_ID", "PMA AZEL")]
 
 
-def _instrument_state(rendered: RenderedImage) -> Items:
+def instrument_state(rendered: RenderedImage) -> Items:
     full = rendered.full_camera
     internals = full.internals()
     return [("AZIMUTH_FOV", quantity(np.degrees(internals.hfov_rad), "deg")),
