@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from ground.label_values import int_keyword, label_group, number_list
+from ground.msl_products import is_msl_label
+from ground.msl_xyz import map_geometry, missing_constant_object
 from ground.navcam_product import NavcamProduct
 from ground.pds3_label import file_size, read_label
 from ground.products import (
@@ -79,6 +81,8 @@ class TerrainProduct:
     range_origin_m : RANGE_MAP only: the point ranges are measured from, in `frame`
     instrument_host_id : MER1 (Opportunity) or MER2 (Spirit); rover_motion_counter : (SITE, DRIVE, ...)
     product_id, source_product_id : this product's id and the image it was made from (if labelled)
+    labelled_frame : the frame the label gives the values in, as labelled (an MSL map's values are moved from
+        it into `frame` on reading, `ground.msl_xyz`); "" when it is `frame` itself
     """
 
     path: Path
@@ -94,6 +98,7 @@ class TerrainProduct:
     product_id: str
     source_product_id: str
     label: Mapping[str, Any] = field(repr=False)
+    labelled_frame: str = ""
 
     @property
     def lines(self) -> int:
@@ -106,28 +111,33 @@ class TerrainProduct:
     def xyz_m(self, frame: str) -> np.ndarray:
         """(h, w, 3) float32 points in `frame` ("rover" or "site"), (0, 0, 0) where missing.
 
-        A RANGE_MAP becomes points along each pixel's ray from its RANGE_ORIGIN_VECTOR (the left camera
-        centre): p = origin + range * ray."""
+        A RANGE_MAP becomes points along each pixel's ray at its range from RANGE_ORIGIN_VECTOR (the left
+        camera centre): p = origin + range * ray for a ray that starts there."""
         if frame not in ("rover", "site"):
             raise ProductError(f"frame {frame!r} is not allowed; allowed: rover, site")
-        if self.derived_type == "XYZ_MAP":
-            pts = self.values[self.valid].astype(np.float64)
-            here = self.frame
-        else:
-            assert self.range_origin_m is not None
-            from tracker.dense_stereo import pixel_grid
-
-            rays = self.camera.unproject(pixel_grid(self.samples, self.lines)).reshape(self.lines, self.samples, 3)
-            if self.frame == "site":
-                rays = self.T_site_rover.apply_vector(rays.reshape(-1, 3)).reshape(rays.shape)
-            pts = self.range_origin_m + self.values[self.valid].astype(np.float64)[:, None] * rays[self.valid]
-            here = self.frame
+        pts = self.values[self.valid].astype(np.float64) if self.derived_type == "XYZ_MAP" else self._range_points()
+        here = self.frame
         if here != frame:
             T = self.T_site_rover if frame == "site" else self.T_site_rover.inverse()
             pts = T.apply(pts)
         out = np.zeros((self.lines, self.samples, 3), np.float32)
         out[self.valid] = pts.astype(np.float32)
         return out
+
+    def _range_points(self) -> np.ndarray:
+        """(n, 3) points of the valid pixels of a RANGE_MAP, in `frame`: on each pixel's ray (from its own
+        origin, a CAHVORE's entrance pupil, C otherwise) at the labelled range from RANGE_ORIGIN_VECTOR
+        (the root of |o + s d - origin| = range ahead of o; s = range where the ray starts at the origin)."""
+        assert self.range_origin_m is not None
+        ys, xs = np.nonzero(self.valid)
+        o, d = self.camera.unproject_rays(np.stack([xs, ys], axis=1).astype(np.float64))
+        if self.frame == "site":
+            o, d = self.T_site_rover.apply(o), self.T_site_rover.apply_vector(d)
+        r = self.values[self.valid].astype(np.float64)
+        w = o - self.range_origin_m
+        b = np.einsum("ij,ij->i", d, w)
+        s = -b + np.sqrt(np.maximum(b * b - (np.einsum("ij,ij->i", w, w) - r * r), 0.0))
+        return o + s[:, None] * d
 
 
 def derived_image_type(label: Mapping[str, Any]) -> str | None:
@@ -153,7 +163,8 @@ def is_terrain_label(path: str | Path) -> bool:
 
 
 def read_terrain_product(path: str | Path) -> TerrainProduct:
-    """Read a MER XYZ or RANGE RDR (PDS3, IEEE reals, band sequential); refuse anything else by name."""
+    """Read a terrain RDR (PDS3, IEEE reals, band sequential): MER's, or Curiosity's (detached `.LBL` or the
+    `.IMG` with its own label; its frames through `ground.msl_xyz`); refuse anything else by name."""
     p = Path(path)
     label = read_label(p, what="terrain product: terrain maps are read from PDS3 RDRs")
     kind = derived_image_type(label)
@@ -162,13 +173,15 @@ def read_terrain_product(path: str | Path) -> TerrainProduct:
                            f"{kind or '(missing)'}); allowed: {', '.join(TERRAIN_TYPES)}")
     if kind not in TERRAIN_TYPES:
         raise refuse_other_derived(kind, p)
+    image_obj = label_group(label, "IMAGE", p)
+    if is_msl_label(label):
+        return _read_msl_map(p, label, kind, image_obj)
     derived = label["DERIVED_IMAGE_PARMS"]
     frame_name = str(derived.get("REFERENCE_COORD_SYSTEM_NAME", "")).upper()
     if frame_name not in _FRAMES:
         raise ProductError(f"{p}: DERIVED_IMAGE_PARMS REFERENCE_COORD_SYSTEM_NAME = {frame_name or '(missing)'}; "
                            f"allowed: {', '.join(_FRAMES)}")
-    image_obj = label_group(label, "IMAGE", p)
-    values, valid = _read_bands(image_obj, p, label, TERRAIN_TYPES[kind])
+    values, valid = read_map_bands(image_obj, p, label, TERRAIN_TYPES[kind])
     lines, samples = valid.shape
     if "ROVER_COORDINATE_SYSTEM" not in label and frame_name == "ROVER_FRAME":
         # terrain of a product without a rover attitude (a Perseverance raw-image record): rover frame only
@@ -190,27 +203,84 @@ def read_terrain_product(path: str | Path) -> TerrainProduct:
                                "are measured from)")
         origin = np.array(number_list(derived["RANGE_ORIGIN_VECTOR"], 3,
                                        f"{p}: DERIVED_IMAGE_PARMS RANGE_ORIGIN_VECTOR"))
-    rmc = label_motion_counter(label, p)
+    return _terrain_product(p, label, kind, _FRAMES[frame_name], (values, valid), camera, T_site_rover, origin)
+
+
+def _terrain_product(p: Path, label: Any, kind: str, frame: str, maps: tuple[np.ndarray, np.ndarray],
+                     camera: CameraModel, T_site_rover: Pose, origin: np.ndarray | None,
+                     labelled_frame: str = "") -> TerrainProduct:
+    values, valid = maps
+    values.setflags(write=False)
+    valid.setflags(write=False)
+    source = label.get("SOURCE_PRODUCT_ID", "")
+    if isinstance(source, list | tuple):  # MIPL names every input, the left image first
+        source = source[0] if source else ""
     return TerrainProduct(
-        path=p, derived_type=kind, frame=_FRAMES[frame_name], values=values, valid=valid, camera=camera,
+        path=p, derived_type=kind, frame=frame, values=values, valid=valid, camera=camera,
         T_site_rover=T_site_rover, range_origin_m=origin,
-        instrument_host_id=str(label.get("INSTRUMENT_HOST_ID", "")).upper(), rover_motion_counter=rmc,
-        product_id=str(label.get("PRODUCT_ID", "")), source_product_id=str(label.get("SOURCE_PRODUCT_ID", "")),
-        label=label)
+        instrument_host_id=str(label.get("INSTRUMENT_HOST_ID", "")).upper(),
+        rover_motion_counter=label_motion_counter(label, p),
+        product_id=str(label.get("PRODUCT_ID", "")), source_product_id=str(source), label=label,
+        labelled_frame=labelled_frame)
 
 
-def _read_bands(image_obj: Mapping[str, Any], path: Path, label: Any, want_bands: int) -> tuple[np.ndarray, np.ndarray]:
+def _read_msl_map(p: Path, label: Any, kind: str, image_obj: Mapping[str, Any]) -> TerrainProduct:
+    """A Curiosity XYZ or range RDR: its values moved from the labelled frame into the rover or site frame
+    (`ground.msl_xyz.map_geometry`), missing pixels by the label's MISSING_CONSTANT (the data file's own
+    label's where the detached label gives none)."""
+    samples = int_keyword(image_obj, "LINE_SAMPLES", f"{p}: IMAGE", 1, MAX_IMAGE_SIDE_PX)
+    lines = int_keyword(image_obj, "LINES", f"{p}: IMAGE", 1, MAX_IMAGE_SIDE_PX)
+    geo = map_geometry(label, p, kind, samples, lines)
+    values, valid = read_map_bands(image_obj, p, label, TERRAIN_TYPES[kind],
+                                   missing_source=missing_constant_object(label, image_obj, p))
+    if kind == "XYZ_MAP":
+        values[valid] = geo.T_out_map.apply(values[valid].astype(np.float64)).astype(np.float32)
+    return _terrain_product(p, label, kind, geo.frame, (values, valid), geo.camera, geo.T_site_rover,
+                            geo.range_origin_m, str(geo.labelled_frame))
+
+
+def read_map_bands(image_obj: Mapping[str, Any], path: Path, label: Any, want_bands: int, *,
+                   missing_source: Mapping[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """((h, w, 3) or (h, w) float32 values, (h, w) bool valid) of a terrain map's IMAGE object, writable;
+    missing where every band equals MISSING_CONSTANT (or INVALID_CONSTANT) of `missing_source` (default:
+    the IMAGE object itself; 0 where it gives none), or is not finite. `ProductError` naming the field."""
     where = f"{path}: IMAGE"
     lines = int_keyword(image_obj, "LINES", where, 1, MAX_IMAGE_SIDE_PX)
     samples = int_keyword(image_obj, "LINE_SAMPLES", where, 1, MAX_IMAGE_SIDE_PX)
     bands = int_keyword(image_obj, "BANDS", where, 1, 16, default=1)
     if bands != want_bands:
-        raise ProductError(f"{where} BANDS = {bands}; a {derived_image_type(label)} has {want_bands}")
+        raise ProductError(f"{where} BANDS = {bands}; a {derived_image_type(label)} has {want_bands} "
+                           f"(allowed: {want_bands})")
     if lines * samples * bands > MAX_DECODED_PIXELS:
         raise ProductError(f"{where}: {lines} x {samples} x {bands} values; allowed at most {MAX_DECODED_PIXELS}")
     storage = str(image_obj.get("BAND_STORAGE_TYPE", "BAND_SEQUENTIAL")).upper()
     if bands > 1 and storage != "BAND_SEQUENTIAL":
         raise ProductError(f"{where} BAND_STORAGE_TYPE = {storage}; allowed: BAND_SEQUENTIAL")
+    dtype = _map_dtype(image_obj, where)
+    data_path, offset = label_image_location(label, path)
+    data_size = file_size(data_path)
+    need = lines * samples * bands * dtype.itemsize
+    if offset + need > data_size:
+        raise ProductError(f"{data_path}: truncated: the map ({bands} bands x {lines} lines x {samples} samples x "
+                           f"{8 * dtype.itemsize} bits) needs {need} bytes from byte {offset}, but the file has "
+                           f"{data_size} bytes")
+    flat = np.fromfile(data_path, dtype=dtype, count=lines * samples * bands, offset=offset)
+    if flat.size != lines * samples * bands:
+        raise ProductError(f"{data_path}: truncated while reading the map")
+    _check_byte_order(flat, str(image_obj.get("SAMPLE_TYPE", "")).upper(), where)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge doubles become inf here, then invalid
+        cube = flat.reshape(bands, lines, samples).astype(np.float32)
+    src = image_obj if missing_source is None else missing_source
+    is_missing = np.zeros((lines, samples), bool)
+    for key in ("MISSING_CONSTANT", "INVALID_CONSTANT"):
+        if key in src or key == "MISSING_CONSTANT":
+            is_missing |= np.all(cube == _constant(src, key, bands, where)[:, None, None], axis=0)
+    valid = np.all(np.isfinite(cube), axis=0) & ~is_missing
+    values = np.where(valid[None], cube, 0.0).astype(np.float32)
+    return (values.transpose(1, 2, 0).copy() if bands == 3 else values[0].copy()), valid
+
+
+def _map_dtype(image_obj: Mapping[str, Any], where: str) -> np.dtype:
     bits = int_keyword(image_obj, "SAMPLE_BITS", where, 1, 64)
     sample_type = str(image_obj.get("SAMPLE_TYPE", "")).upper()
     if sample_type not in _FLOAT_TYPES or bits not in (32, 64):
@@ -218,28 +288,7 @@ def _read_bands(image_obj: Mapping[str, Any], path: Path, label: Any, want_bands
                            f"{', '.join(sorted(_FLOAT_TYPES))} with 32 or 64 bits")
     for key in ("LINE_PREFIX_BYTES", "LINE_SUFFIX_BYTES"):  # JPL's terrain maps have none
         int_keyword(image_obj, key, where, 0, 0, default=0)
-    dtype = np.dtype(f"{_FLOAT_TYPES[sample_type]}f{bits // 8}")
-    data_path, offset = label_image_location(label, path)
-    data_size = file_size(data_path)
-    need = lines * samples * bands * dtype.itemsize
-    if offset + need > data_size:
-        raise ProductError(f"{data_path}: truncated: the map ({bands} bands x {lines} lines x {samples} samples x "
-                           f"{bits} bits) needs {need} bytes from byte {offset}, but the file has {data_size} bytes")
-    flat = np.fromfile(data_path, dtype=dtype, count=lines * samples * bands, offset=offset)
-    if flat.size != lines * samples * bands:
-        raise ProductError(f"{data_path}: truncated while reading the map")
-    _check_byte_order(flat, sample_type, where)
-    with np.errstate(over="ignore", invalid="ignore"):  # huge doubles become inf here, then invalid
-        cube = flat.reshape(bands, lines, samples).astype(np.float32)
-    missing = _missing_constant(image_obj, bands, where)
-    finite = np.all(np.isfinite(cube), axis=0)
-    is_missing = np.all(cube == missing[:, None, None], axis=0)
-    valid = finite & ~is_missing
-    values = np.where(valid[None], cube, 0.0).astype(np.float32)
-    out = values.transpose(1, 2, 0).copy() if bands == 3 else values[0].copy()
-    out.setflags(write=False)
-    valid.setflags(write=False)
-    return out, valid
+    return np.dtype(f"{_FLOAT_TYPES[sample_type]}f{bits // 8}")
 
 
 def _plausible_share(values: np.ndarray) -> float:
@@ -316,8 +365,9 @@ def _shown(text: str) -> str:
     return repr(text[:60]).encode("unicode_escape").decode("ascii")
 
 
-def _missing_constant(image_obj: Mapping[str, Any], bands: int, where: str) -> np.ndarray:
-    raw = image_obj.get("MISSING_CONSTANT", [0.0] * bands)
+def _constant(image_obj: Mapping[str, Any], key: str, bands: int, where: str) -> np.ndarray:
+    """MISSING_CONSTANT or INVALID_CONSTANT: one value per band (a single value for all), 0 when absent."""
+    raw = image_obj.get(key, [0.0] * bands)
     if not isinstance(raw, list | tuple):
         raw = [raw] * bands
-    return np.array(number_list(list(raw), bands, f"{where} MISSING_CONSTANT"), dtype=np.float32)
+    return np.array(number_list(list(raw), bands, f"{where} {key}"), dtype=np.float32)
