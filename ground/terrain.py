@@ -1,5 +1,5 @@
-"""Terrain from the downlink: a Navcam stereo pair of products -> MER XYZ RDR + textured mesh (site frame;
-the rover frame for a product that gives no rover attitude).
+"""Terrain from the downlink: a Navcam stereo pair of products -> an XYZ RDR (MER's, or MSL's XYZ and range
+RDRs for a Curiosity pair) + textured mesh (site frame; the rover frame for a product that gives no rover attitude).
 
 Checks that two products make a pair (same rover, same ROVER_MOTION_COUNTER, left and right eyes, same
 time), runs the onboard dense stereo (tracker/dense_stereo.py) through their label camera models, and
@@ -19,6 +19,7 @@ import numpy as np
 from ground import msl_products
 from ground.designate_pair import terrain_disparities
 from ground.m2020_products import SOURCE_FORMAT as M2020_SOURCE_FORMAT
+from ground.msl_xyz_writer import MslTerrainFiles, write_msl_terrain
 from ground.product_ids import product_file_stem
 from ground.products import NavcamProduct, label_clock_s, label_motion_counter
 from tracker.dense_stereo import DenseStereoParams, DenseStereoResult, dense_stereo
@@ -115,6 +116,7 @@ class TerrainOutputs:
         when the left product gives no rover attitude)
     valid_fraction : reconstructed share of the left image's pixels; vertices, faces : mesh size
     rover : Opportunity or Spirit (from INSTRUMENT_HOST_ID)
+    range_path : a Curiosity pair's range RDR (its `.LBL` beside it, as beside the XYZ RDR), None for MER's
     """
 
     xyz_path: Path
@@ -124,6 +126,7 @@ class TerrainOutputs:
     vertices: int
     faces: int
     rover: str
+    range_path: Path | None = None
 
 
 def stereo_of_pair(left: NavcamProduct, right: NavcamProduct, *, params: DenseStereoParams | None = None,
@@ -171,7 +174,9 @@ def build_terrain(left: NavcamProduct, right: NavcamProduct, out_dir: str | Path
     the folder should be is refused at once, and both files are proven to lie inside `out_dir`."""
     out = check_output_folder(out_dir, error=ProductError)
     stem = output_stem(left)
-    xyz_path = output_file(out, f"{stem}_xyz.img", error=ProductError)
+    # a Curiosity pair's maps are MSL XYZ and range RDRs (`ground.msl_xyz_writer`), MER's a MER XYZ RDR
+    msl = MslTerrainFiles.in_folder(out, left) if msl_products.is_msl_label(left.label) else None
+    xyz_path = msl.xyz_img if msl is not None else output_file(out, f"{stem}_xyz.img", error=ProductError)
     mesh_path = output_file(out, f"{stem}_mesh.glb", error=ProductError)
     reg = registered_image(left)
     res = stereo_of_pair(left, right, params=params, progress=progress)
@@ -181,7 +186,10 @@ def build_terrain(left: NavcamProduct, right: NavcamProduct, out_dir: str | Path
     frame = "ROVER_FRAME" if isinstance(T_site_rover, UnknownPose) else "SITE_FRAME"
     T_out = Pose.identity() if frame == "ROVER_FRAME" else T_site_rover
     xyz_out = res.xyz_in(T_out)
-    write_terrain_product(xyz_path, xyz_out, derived_type="XYZ_MAP", frame=frame, registered_to=reg)
+    if msl is not None:
+        write_msl_terrain(msl, left, right, xyz_out, res.valid)
+    else:
+        write_terrain_product(xyz_path, xyz_out, derived_type="XYZ_MAP", frame=frame, registered_to=reg)
     mesh = pixel_grid_mesh(xyz_out, res.valid, T_out.apply(left.camera.C), step_px=mesh_step_px)
     try:
         atomic_write_bytes(mesh_path, textured_mesh_glb(mesh, left.image))
@@ -192,7 +200,8 @@ def build_terrain(left: NavcamProduct, right: NavcamProduct, out_dir: str | Path
     host = reg.instrument_host_id
     return TerrainOutputs(xyz_path=xyz_path, mesh_path=mesh_path, frame=frame,
                           valid_fraction=res.valid_fraction, vertices=len(mesh.vertices_m), faces=len(mesh.faces),
-                          rover=getattr(rover(host), "name", host))
+                          rover=getattr(rover(host), "name", host),
+                          range_path=None if msl is None else msl.range_img)
 
 
 def range_relative_errors(xyz_m: np.ndarray, valid: np.ndarray, truth_m: np.ndarray, truth_valid: np.ndarray,

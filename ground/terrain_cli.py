@@ -1,4 +1,5 @@
-"""`vtt terrain`: a Navcam stereo pair of products -> MER XYZ RDR + textured mesh, and its benchmark.
+"""`vtt terrain`: a Navcam stereo pair of products -> XYZ RDR (MER's; MSL's XYZ and range RDRs for a Curiosity
+pair) + textured mesh, and its benchmark.
 
 `vtt terrain --left L --right R --out DIR` builds the terrain; `--bench` also times OpenCV's StereoSGBM
 alone on the same rectified pair in the same run and reports both side by side with the memory peak.
@@ -79,7 +80,8 @@ def run_terrain(left_path: Path, right_path: Path, out_dir: Path, *, mesh_step_p
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    return {"xyz": str(out.xyz_path), "mesh": str(out.mesh_path), "frame": out.frame,
+    return {"xyz": str(out.xyz_path), "range": None if out.range_path is None else str(out.range_path),
+            "mesh": str(out.mesh_path), "frame": out.frame,
             "valid_fraction": out.valid_fraction, "vertices": out.vertices, "faces": out.faces, "wall_s": wall,
             "rover": out.rover}
 
@@ -172,7 +174,8 @@ def _run(args: argparse.Namespace) -> int:
     else:
         data = run_terrain(args.left, args.right, args.out, mesh_step_px=args.mesh_step_px,
                            show_progress=not args.json)
-    rows = [(k, data[k]) for k in ("xyz", "mesh", "frame", "valid_fraction", "vertices", "faces", "wall_s", "rover")]
+    rows = [(k, data[k]) for k in ("xyz", "range", "mesh", "frame", "valid_fraction", "vertices", "faces", "wall_s",
+                                   "rover") if k != "range" or data[k] is not None]
     if "bench" in data:
         rows += [(f"bench {k}", v) for k, v in data["bench"].items()]
     emit(data, args.json, rows=rows, header=["field", "value"])
