@@ -15,6 +15,7 @@ import numpy as np
 
 from ground import m2020_products, msl_products
 from ground.products import NavcamProduct, read_product
+from ground.terrain_products import is_terrain_file, read_terrain_product, terrain_summary
 from tracker.camera import CameraModel
 from tracker.errors import CameraModelError
 from tracker.frames import Pose, UnknownPose, azimuth_elevation
@@ -93,6 +94,10 @@ def _pose_summary(T: Pose) -> dict[str, Any]:
 
 
 def _run_inspect(args: argparse.Namespace) -> int:
+    if is_terrain_file(args.file):  # an XYZ or range RDR (MER's or MSL's): its map, not an image
+        terrain = terrain_summary(read_terrain_product(args.file))
+        emit(terrain, args.json, rows=[(k, v) for k, v in terrain.items() if k != "camera_model"])
+        return 0
     product = read_product(args.file)
     data = inspect_summary(product)
     cam = data["camera_model"]

@@ -19,7 +19,16 @@ from ground.label_values import int_keyword, label_group, number_list
 from ground.msl_products import is_msl_label
 from ground.msl_xyz import map_geometry, missing_constant_object
 from ground.navcam_product import NavcamProduct
-from ground.pds3_label import file_size, read_label
+from ground.pds3_label import (
+    LABEL_FIRST_READ_BYTES,
+    check_regular_file,
+    file_size,
+    is_pds3,
+    label_bytes,
+    parse_label,
+    read_bytes,
+    read_label,
+)
 from ground.products import (
     MAX_DECODED_PIXELS,
     MAX_IMAGE_SIDE_PX,
@@ -160,6 +169,40 @@ def is_terrain_label(path: str | Path) -> bool:
     p = Path(path)
     label = read_label(p, what="terrain product: terrain maps are read from PDS3 RDRs")
     return derived_image_type(label) in TERRAIN_TYPES
+
+
+def is_terrain_file(path: str | Path) -> bool:
+    """True for a PDS3 file whose label names an XYZ_MAP or RANGE_MAP, False for anything else (an image, a
+    PNG, a derived map of another kind): for commands that take an image or a terrain map."""
+    p = Path(path)
+    try:
+        check_regular_file(p)
+        head = read_bytes(p, 0, min(file_size(p), LABEL_FIRST_READ_BYTES))
+        if not is_pds3(head):
+            return False
+        return derived_image_type(parse_label(p, label_bytes(p, head, file_size(p)))) in TERRAIN_TYPES
+    except ProductError:
+        return False
+
+
+def terrain_summary(terrain: TerrainProduct) -> dict[str, Any]:
+    """What `vtt inspect` shows of a terrain RDR: its kind, frames, size, coverage, range origin, the points'
+    extent in the rover frame and the registered camera."""
+    p_rover = terrain.xyz_m("rover")[terrain.valid].astype(np.float64)
+    rng = np.linalg.norm(p_rover - terrain.camera.C, axis=1) if len(p_rover) else np.zeros(0)
+    return {
+        "path": str(terrain.path), "format": "terrain RDR", "product_id": terrain.product_id,
+        "source_product_id": terrain.source_product_id, "instrument_host_id": terrain.instrument_host_id,
+        "derived_image_type": terrain.derived_type, "frame": terrain.frame,
+        "labelled_frame": terrain.labelled_frame or terrain.frame, "lines": terrain.lines, "samples": terrain.samples,
+        "valid_fraction": float(terrain.valid.mean()),
+        "range_origin_m": None if terrain.range_origin_m is None else [float(v) for v in terrain.range_origin_m],
+        "range_from_camera_m": None if not len(rng) else {"min": float(rng.min()), "median": float(np.median(rng)),
+                                                          "max": float(rng.max())},
+        "rover_frame_extent_m": None if not len(p_rover) else {"min": p_rover.min(axis=0).tolist(),
+                                                               "max": p_rover.max(axis=0).tolist()},
+        "rover_motion_counter": list(terrain.rover_motion_counter), "camera_model": terrain.camera.to_dict(),
+    }
 
 
 def read_terrain_product(path: str | Path) -> TerrainProduct:
