@@ -246,12 +246,23 @@ def read_terrain_product(path: str | Path) -> TerrainProduct:
                                "are measured from)")
         origin = np.array(number_list(derived["RANGE_ORIGIN_VECTOR"], 3,
                                        f"{p}: DERIVED_IMAGE_PARMS RANGE_ORIGIN_VECTOR"))
-    return _terrain_product(p, label, kind, _FRAMES[frame_name], (values, valid), camera, T_site_rover, origin)
+    return _terrain_product(p, label, kind, (values, valid), MapPlacement(_FRAMES[frame_name], camera, T_site_rover, origin))
 
 
-def _terrain_product(p: Path, label: Any, kind: str, frame: str, maps: tuple[np.ndarray, np.ndarray],
-                     camera: CameraModel, T_site_rover: Pose, origin: np.ndarray | None,
-                     labelled_frame: str = "") -> TerrainProduct:
+@dataclass(frozen=True)
+class MapPlacement:
+    """Where a terrain map's values lie: `frame` ("rover" or "site") as labelled (`labelled_frame`, "" when
+    that is `frame`), the registered camera in the rover frame, `T_site_rover`, a RANGE_MAP's origin."""
+
+    frame: str
+    camera: CameraModel
+    T_site_rover: Pose
+    range_origin_m: np.ndarray | None
+    labelled_frame: str = ""
+
+
+def _terrain_product(p: Path, label: Any, kind: str, maps: tuple[np.ndarray, np.ndarray],
+                     where: MapPlacement) -> TerrainProduct:
     values, valid = maps
     values.setflags(write=False)
     valid.setflags(write=False)
@@ -259,12 +270,12 @@ def _terrain_product(p: Path, label: Any, kind: str, frame: str, maps: tuple[np.
     if isinstance(source, list | tuple):  # MIPL names every input, the left image first
         source = source[0] if source else ""
     return TerrainProduct(
-        path=p, derived_type=kind, frame=frame, values=values, valid=valid, camera=camera,
-        T_site_rover=T_site_rover, range_origin_m=origin,
+        path=p, derived_type=kind, frame=where.frame, values=values, valid=valid, camera=where.camera,
+        T_site_rover=where.T_site_rover, range_origin_m=where.range_origin_m,
         instrument_host_id=str(label.get("INSTRUMENT_HOST_ID", "")).upper(),
         rover_motion_counter=label_motion_counter(label, p),
         product_id=str(label.get("PRODUCT_ID", "")), source_product_id=str(source), label=label,
-        labelled_frame=labelled_frame)
+        labelled_frame=where.labelled_frame)
 
 
 def _read_msl_map(p: Path, label: Any, kind: str, image_obj: Mapping[str, Any]) -> TerrainProduct:
@@ -278,8 +289,8 @@ def _read_msl_map(p: Path, label: Any, kind: str, image_obj: Mapping[str, Any]) 
                                    missing_source=missing_constant_object(label, image_obj, p))
     if kind == "XYZ_MAP":
         values[valid] = geo.T_out_map.apply(values[valid].astype(np.float64)).astype(np.float32)
-    return _terrain_product(p, label, kind, geo.frame, (values, valid), geo.camera, geo.T_site_rover,
-                            geo.range_origin_m, str(geo.labelled_frame))
+    return _terrain_product(p, label, kind, (values, valid), MapPlacement(geo.frame, geo.camera, geo.T_site_rover,
+                                                                          geo.range_origin_m, str(geo.labelled_frame)))
 
 
 def read_map_bands(image_obj: Mapping[str, Any], path: Path, label: Any, want_bands: int, *,
