@@ -26,10 +26,11 @@ UNPAIRED_SHOWN = 20
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "terrain", parents=[json_option()], help="dense stereo of a Navcam pair -> MER XYZ RDR and a textured mesh (site frame)",
+        "terrain", parents=[json_option()], help="dense stereo of a Navcam pair -> XYZ RDR (MSL: XYZ and range RDRs) and a textured mesh (site frame)",
         description="Dense stereo through the flight camera models of a left/right Navcam pair (EDRs with "
                     "CAHVOR or linearised RDRs with CAHV): an XYZ RDR registered to the left image (site "
-                    "frame, (0, 0, 0) where missing) and a binary glTF mesh textured with the left image.")
+                    "frame, (0, 0, 0) where missing; for a Curiosity pair MSL's XYZ and range RDRs, each an .IMG "
+                    "and its .LBL) and a binary glTF mesh textured with the left image.")
     p.add_argument("--left", type=Path, help="left Navcam product (PDS3)")
     p.add_argument("--right", type=Path, help="right Navcam product of the same observation")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the XYZ RDR and the mesh")
