@@ -240,3 +240,14 @@ def test_a_range_map_without_its_origin_exits_2(written, tmp_path: Path, capsys:
     lbl.write_bytes(text.encode("ascii"))
     line = run_error(capsys, "inspect", str(lbl))
     assert str(lbl) in line and "MSL:RANGE_ORIGIN_VECTOR" in line, line
+
+
+def test_a_world_of_products_takes_the_map_for_its_left_image(written) -> None:  # type: ignore[no-untyped-def]
+    """`checked_xyz_for` (a scene's `products: {left, xyz}`) pairs the map with the image it was made from and
+    gives its usable site points: those written, in front of the camera within 0.25-100 m."""
+    from ground.terrain_products import checked_xyz_for
+
+    files, left, p_site, valid, _ = written
+    site, usable = checked_xyz_for(left, read_terrain_product(files.xyz_lbl))
+    assert usable.sum() > 0.3 * usable.size and not np.any(usable & ~valid)
+    assert np.allclose(site[usable], p_site[usable], atol=1e-4)
