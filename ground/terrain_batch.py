@@ -144,6 +144,7 @@ def pair_task(spec: dict[str, Any], stem: str) -> dict[str, Any]:
         made = build_terrain(read_product(folder / left_name), read_product(folder / right_name), out,
                              mesh_step_px=int(spec["mesh_step_px"]))
     return {"run": stem, "left": left_name, "right": right_name, "xyz": made.xyz_path.name,
+            "range": made.range_path.name if made.range_path is not None else None,
             "mesh": made.mesh_path.name, "frame": made.frame, "valid_fraction": made.valid_fraction,
             "vertices": made.vertices, "faces": made.faces, "rover": made.rover,
             "wall_s": time.perf_counter() - t0, "worker": f"{socket.gethostname()}:{os.getpid()}"}

@@ -139,6 +139,7 @@ def test_an_m2020_pair_is_found_and_made(tmp_path: Path, realworld_data_dir: Pat
     (row,) = data["pairs"]
     assert row["left"] == f"{NLF}.png" and row["right"].startswith("NRF_0670") and row["run"] == NLF.lower()
     assert (out / row["xyz"]).is_file() and (out / row["mesh"]).is_file()
+    assert row["range"] is None  # a range RDR is written for Curiosity pairs only
     rows = [json.loads(line) for line in (out / JOURNAL_NAME).read_text().splitlines()[1:]]
     assert [r["run"] for r in rows] == [NLF.lower()]
 
