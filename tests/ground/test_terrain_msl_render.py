@@ -79,6 +79,7 @@ def _pooled_errors(runs: list[tuple[dict, dict]], near_m: float, *, body: bool) 
 def test_navcam_stereo_within_15m_against_the_true_xyz(navcam_runs: list[tuple[dict, dict]]) -> None:
     rendered, terrain = navcam_runs[0]
     assert terrain["rover"] == "MSL" and terrain["frame"] == "SITE_FRAME" and terrain["faces"] > 10000
+    assert Path(terrain["xyz"]).name.startswith("NLB_") and Path(terrain["range"]).is_file()  # MSL's XYZ, RNG
     pool, coverage = _pooled_errors(navcam_runs, NEAR_M["navcam"], body=False)
     assert np.median(pool) <= 0.01
     assert np.percentile(pool, 90) <= 0.03
