@@ -132,3 +132,42 @@ def render_with_progress(render: Callable[[Callable[[int, int], None]], Any]) ->
     finally:
         bar.close()
     return result, 1e3 * (time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class PairRun:
+    """A `vtt render` of a fixed pair: the checked output folder, the scene, the rig, the rover's (start)
+    pose, both rendered images and the render's wall time (ms)."""
+
+    out: Any
+    scene: Any
+    rig: Any
+    T_site_rover: Pose
+    left: RenderedImage
+    right: RenderedImage
+    render_ms: float
+
+    def summary(self, rover: str, camera: str, seed: int) -> dict[str, Any]:
+        """The keys every fixed pair's `vtt render --json` prints beside its files."""
+        scene, left, right = self.scene, self.left, self.right
+        return {"scene": scene.name, "rover": rover, "camera": camera, "seed": int(seed),
+                "errors": scene.errors.mode if getattr(scene, "errors", None) is not None else "ideal",
+                "size_px": [int(left.image.shape[1]), int(left.image.shape[0])],
+                "target_xy_px": {"left": left.truth.target_xy_px, "right": right.truth.target_xy_px},
+                "render_ms": self.render_ms}
+
+
+def run_pair(out_dir: Any, scene_ref: Any, build: Callable[[Any], Any], image_index: int) -> PairRun:
+    """Check the output folder (before seconds of rendering), load the scene, `build(scene)` its rig and
+    render the downlinked pair at the scene's start pose with a progress bar."""
+    from tracker.errors import ProductError
+    from tracker.sim.scene import load_scene
+    from tracker.support.output_paths import check_output_folder
+
+    out = check_output_folder(out_dir, error=ProductError)
+    scene = load_scene(scene_ref)
+    rig = build(scene)
+    T = scene.rover_start
+    (left, right), render_ms = render_with_progress(
+        lambda progress: rig.render_pair(T, image_index=image_index, progress=progress, downlink=True))
+    return PairRun(out=out, scene=scene, rig=rig, T_site_rover=T, left=left, right=right, render_ms=render_ms)

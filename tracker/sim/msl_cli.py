@@ -6,8 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from tracker.errors import ProductError, TrackingError
-from tracker.support.output_paths import check_output_folder
+from tracker.errors import TrackingError
 
 #: the options of `vtt render` that only the MER rig takes (its PMA and subframes)
 MER_ONLY_OPTIONS = (("subframe", "--subframe"), ("pma_az_deg", "--pma-az-deg"), ("pma_el_deg", "--pma-el-deg"))
@@ -40,28 +39,18 @@ def render_msl(args: argparse.Namespace) -> dict[str, Any]:
     """Render and write the pair; what `vtt render --json` prints."""
     import numpy as np
 
-    from tracker.sim.fixed_pair import render_with_progress
+    from tracker.sim.fixed_pair import run_pair
     from tracker.sim.msl_render import MslPair, MslRig
     from tracker.sim.msl_writer import MslObservation, write_pair
-    from tracker.sim.scene import load_scene
 
     check_msl_args(args)
-    out = check_output_folder(args.out, error=ProductError)  # before seconds of rendering
-    scene = load_scene(args.scene)
-    rig = MslRig.build(scene, args.seed, pair=MslPair.packaged(args.camera))
-    T = scene.rover_start
-    (left, right), render_ms = render_with_progress(
-        lambda progress: rig.render_pair(T, image_index=args.image_index, progress=progress, downlink=True))
-    obs = MslObservation(sol=int(args.sol), motion_counter=SIM_MOTION_COUNTER, T_site_rover_est=T,
+    run = run_pair(args.out, args.scene, lambda scene: MslRig.build(scene, args.seed,
+                                                                   pair=MslPair.packaged(args.camera)),
+                   args.image_index)
+    obs = MslObservation(sol=int(args.sol), motion_counter=SIM_MOTION_COUNTER, T_site_rover_est=run.T_site_rover,
                          sequence=int(args.image_index) + 1)
-    paths = write_pair(out, left, right, rig.flight, obs)
-    az, el = rig.flight.mast_az_el_rad
-    return {
-        "scene": scene.name, "rover": "msl", "camera": args.camera, "seed": int(args.seed),
-        "errors": scene.errors.mode if getattr(scene, "errors", None) is not None else "ideal",
-        "left": paths["left"], "right": paths["right"], "xyz_truth": paths["xyz_truth"],
-        "mast_az_deg": float(np.degrees(az)), "mast_el_deg": float(np.degrees(el)),
-        "size_px": [int(left.image.shape[1]), int(left.image.shape[0])],
-        "target_xy_px": {"left": left.truth.target_xy_px, "right": right.truth.target_xy_px},
-        "render_ms": render_ms,
-    }
+    paths = write_pair(run.out, run.left, run.right, run.rig.flight, obs)
+    az, el = run.rig.flight.mast_az_el_rad
+    return {**run.summary("msl", args.camera, args.seed),
+            "left": paths["left"], "right": paths["right"], "xyz_truth": paths["xyz_truth"],
+            "mast_az_deg": float(np.degrees(az)), "mast_el_deg": float(np.degrees(el))}
