@@ -161,10 +161,19 @@ def describe_files(folder: Path, files: Iterable[str]) -> tuple[list[PairingFact
     return facts, refused
 
 
+def labelled_images(path: Path) -> tuple[Path, ...]:
+    """The image files a detached PDS3 label `path` (`.LBL`, any case) may describe by its own name."""
+    if path.suffix.lower() != ".lbl":
+        return ()
+    return tuple(path.with_suffix(s) for s in (".IMG", ".img"))
+
+
 def candidate_files(folder: Path, *, exclude: Path | None = None) -> tuple[list[str], int]:
     """The files under `folder` (recursively, sorted, relative posix paths) that may be products, and how
-    many companions were left out: an M2020 `-metadata.json` or a sidecar YAML beside its image. Hidden
-    files and anything under `exclude` (the batch's own output folder) are skipped."""
+    many companions were left out: an M2020 `-metadata.json` or a sidecar YAML beside its image, and the
+    `.IMG` beside a detached `.LBL` of the same name (MSL's archive layout: the label is the product's
+    description, the image its data). Hidden files and anything under `exclude` (the batch's own output
+    folder) are skipped."""
     skip = exclude.resolve() if exclude is not None else None
     paths = [p for p in sorted(folder.rglob("*"))
              if not any(part.startswith(".") for part in p.relative_to(folder).parts)
@@ -172,7 +181,7 @@ def candidate_files(folder: Path, *, exclude: Path | None = None) -> tuple[list[
     present = set(paths)
     companions: set[Path] = set()
     for p in paths:
-        for c in (p.with_name(p.stem + m2020_products.METADATA_SUFFIX), *sidecar_paths(p)):
+        for c in (p.with_name(p.stem + m2020_products.METADATA_SUFFIX), *sidecar_paths(p), *labelled_images(p)):
             if c != p and c in present:
                 companions.add(c)
     kept = [p.relative_to(folder).as_posix() for p in paths if p not in companions]

@@ -153,8 +153,8 @@ def test_a_batch_pairs_the_curiosity_pair_by_its_own_mission_family(pair: tuple[
 
     folder = pair[1].parent
     files, _ = candidate_files(folder)
-    # the detached labels (the synthetic partner's .IMG keeps the real right eye's attached label)
-    facts, unread = describe_files(folder, [f for f in files if f.endswith(".LBL")])
+    assert not [f for f in files if f.endswith(".IMG")]  # each .IMG is its detached .LBL's data
+    facts, unread = describe_files(folder, files)
     assert unread == []
     assert {(f.rover, f.camera, f.eye) for f in facts} == {("MSL", "NAV_B", "LEFT"), ("MSL", "NAV_B", "RIGHT")}
     pairs, _ = pair_products(facts)

@@ -80,12 +80,14 @@ def test_camera_names_drop_the_eye_for_every_family() -> None:
 def test_the_walk_skips_companions_hidden_files_and_the_output_folder(tmp_path: Path) -> None:
     (tmp_path / "sol1").mkdir()
     for name in ("a.png", "a-metadata.json", "b.png", "b.png.yaml", "sol1/c.img", ".hidden.img",
-                 "lonely-metadata.json"):
+                 "lonely-metadata.json", "sol1/NLB_1.LBL", "sol1/NLB_1.IMG", "sol1/NRB_1.IMG"):
         (tmp_path / name).write_bytes(b"x")
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "old_xyz.img").write_bytes(b"x")
     files, companions = candidate_files(tmp_path, exclude=tmp_path / "out")
-    assert files == ["a.png", "b.png", "lonely-metadata.json", "sol1/c.img"] and companions == 2
+    # the .IMG beside its detached .LBL is the label's data; an .IMG without one is a product of its own
+    assert files == ["a.png", "b.png", "lonely-metadata.json", "sol1/NLB_1.LBL", "sol1/NRB_1.IMG",
+                     "sol1/c.img"] and companions == 3
 
 
 def test_a_thousand_files_with_no_pair_finish_and_say_so(tmp_path: Path, capsys: pytest.CaptureFixture[str],
