@@ -13,7 +13,7 @@ import numpy as np
 from ground.advisory import Advisory
 from tracker.daylight import OPTICAL_DEPTH, level_shadow_brightness_ratio, skylight_to_beam
 from tracker.detector import navcam_noise_dn
-from tracker.errors import TrackingError, VttError
+from tracker.errors import FrameError, TrackingError, VttError
 from tracker.frames import azimuth_elevation, direction_from_azimuth_elevation
 from tracker.mars import DEFAULT_LATITUDE_DEG
 from tracker.ncc import ncc_opencv
@@ -244,6 +244,16 @@ def check_texture_and_peak(d: Designation, left: NavcamProduct, params: VttParam
     return out
 
 
+def rays_to_level_frame(product: NavcamProduct, rays_rover: np.ndarray) -> np.ndarray:
+    """Rover-frame directions turned into the site frame (z down, the horizon level) through the product's
+    rover attitude; left in the rover frame, the rover taken as level, where the product gives none (a
+    Perseverance raw image), for the checks that only ask whether a ray looks above the horizon."""
+    try:
+        return product.T_site_rover.apply_vector(rays_rover)
+    except FrameError:
+        return np.asarray(rays_rover, dtype=float)
+
+
 def sunlit_reference_dn(left: NavcamProduct, *, step_px: int = 8) -> float | None:
     """The brightness of sunlit terrain in the image: the 75th percentile of the pixels whose rays
     point at least 1 deg below the horizon (a grid every `step_px`), or None without such pixels."""
@@ -252,7 +262,7 @@ def sunlit_reference_dn(left: NavcamProduct, *, step_px: int = 8) -> float | Non
     ys, xs = np.mgrid[step_px // 2:h:step_px, step_px // 2:w:step_px]
     px = np.stack([xs.ravel(), ys.ravel()], axis=1).astype(float)
     try:
-        rays_site = left.T_site_rover.apply_vector(cam.unproject(px))
+        rays_site = rays_to_level_frame(left, cam.unproject(px))
     except (ValueError, TrackingError):
         return None
     _, el = azimuth_elevation(rays_site)
@@ -328,6 +338,8 @@ def check_rover_shadow(d: Designation, left: NavcamProduct, local_solar_time_h: 
     if sun_el <= 0:
         return [_advisory("ROVER_SHADOW", f"the sun is below the horizon (elevation {sun_el:.1f} deg) at "
                           f"{when_txt}: no images to track with", sun_el, 0.0)]
+    if d.site_frame_unavailable is not None:  # the shadow's bearing needs the target in the site frame
+        return []
     shadow_len = ROVER_SHADOW_HEIGHT_M / np.tan(np.radians(sun_el))
     rover_xy = left.T_site_rover.translation_m[:2]
     bearing, _ = azimuth_elevation(np.append(d.p_site_m[:2] - rover_xy, 0.0))

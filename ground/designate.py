@@ -17,14 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from ground import msl_products
-from ground.advisor import advise_designation, sensor_noise_dn
+from ground import m2020_products, msl_products
+from ground.advisor import advise_designation, rays_to_level_frame, sensor_noise_dn
 from ground.advisory import Advisory
 from ground.designate_pair import MatchingPair, matching_pair, pair_spec
 from ground.products import NavcamProduct
 from tracker.camera import CameraModel
-from tracker.errors import CameraModelError, ProductError, TrackingError, VttError
-from tracker.frames import azimuth_elevation
+from tracker.errors import CameraModelError, FrameError, ProductError, TrackingError, VttError
+from tracker.frames import UnknownPose, azimuth_elevation
 from tracker.mast import NavcamMast
 from tracker.params import VttParams
 from tracker.stereo import DISPARITY_SIGMA3_PX, StereoMatch, StereoSearch, epipolar_curve, point_stereo
@@ -68,7 +68,8 @@ class Designation:
     pixel : (x, y) left full-frame pixel; right_pixel : the stereo match (None without stereo)
     stereo_score, stereo_second_score : NCC of the stereo match and of the best match elsewhere along
         the epipolar line (None without stereo); disparity_px : the match's disparity
-    p_rover_m, p_site_m : (3,) target; cov_p_rover_m2, cov_p_site_m2 : (3, 3) covariances, m^2
+    p_rover_m, p_site_m : (3,) target; cov_p_rover_m2, cov_p_site_m2 : (3, 3) covariances, m^2 (the
+        site-frame ones NaN where the product gives no rover attitude: `site_frame_unavailable` says why)
     range_m : |p - C_left|; range_3sigma_m : 3 sigma along the line of sight
     method : "stereo", "given_range", "ground_plane", "rover_point" or "site_point"
     pma_az_deg, pma_el_deg : the pointing of the image the pick was made on (from its label)
@@ -84,6 +85,8 @@ class Designation:
         `disparity_px` includes it
     disparity_gradient_px_per_column : the same change per column, measured half a template left and
         right of the pick
+    site_frame_unavailable : None, or why no site-frame answer is made (a Perseverance raw-image record
+        gives no rover attitude): the rover-frame answer stands on its own
     """
 
     pixel: tuple[float, float]
@@ -109,6 +112,7 @@ class Designation:
     disparity_gradient_px_per_row: float | None = None
     disparity_shear_correction_px: float = 0.0
     disparity_gradient_px_per_column: float | None = None
+    site_frame_unavailable: str | None = None
 
     @property
     def ellipsoid_3sigma_site(self) -> tuple[np.ndarray, np.ndarray]:
@@ -117,7 +121,10 @@ class Designation:
         return 3.0 * np.sqrt(np.clip(w, 0.0, None)), v
 
     def to_dict(self) -> dict[str, Any]:
-        axes, _ = self.ellipsoid_3sigma_site
+        # the semi-axes' lengths are the same in every frame: taken from the rover frame's covariance
+        axes = 3.0 * np.sqrt(np.clip(np.linalg.eigvalsh(0.5 * (self.cov_p_rover_m2 + self.cov_p_rover_m2.T)),
+                                     0.0, None))
+        site_known = self.site_frame_unavailable is None
         return {
             "product": self.product,
             "pixel": [float(v) for v in self.pixel],
@@ -134,9 +141,10 @@ class Designation:
             "range_3sigma_m": self.range_3sigma_m,
             "method": self.method,
             "p_rover_m": [float(v) for v in self.p_rover_m],
-            "p_site_m": [float(v) for v in self.p_site_m],
+            "p_site_m": [float(v) for v in self.p_site_m] if site_known else None,
             "cov_p_rover_m2": self.cov_p_rover_m2.tolist(),
-            "cov_p_site_m2": self.cov_p_site_m2.tolist(),
+            "cov_p_site_m2": self.cov_p_site_m2.tolist() if site_known else None,
+            "site_frame_unavailable": self.site_frame_unavailable,
             "ellipsoid_3sigma_axes_m": [float(a) for a in axes],
             "pma_az_deg": self.pma_az_deg,
             "pma_el_deg": self.pma_el_deg,
@@ -196,13 +204,35 @@ def _angle_deg(R: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0))))
 
 
+@dataclass(frozen=True)
+class SiteAnswer:
+    """A rover-frame point and covariance in the site frame through the product's rover pose, or NaN with
+    the reason where the product gives no rover attitude."""
+
+    p_site_m: np.ndarray
+    cov_p_site_m2: np.ndarray
+    unavailable: str | None
+
+    @staticmethod
+    def of(left: NavcamProduct, p_rover_m: np.ndarray, cov_p_rover_m2: np.ndarray) -> SiteAnswer:
+        try:
+            R = left.T_site_rover.rotation
+            return SiteAnswer(left.T_site_rover.apply(p_rover_m), R @ cov_p_rover_m2 @ R.T, None)
+        except FrameError as err:
+            return SiteAnswer(np.full(3, np.nan), np.full((3, 3), np.nan), str(err))
+
+
 def _camera_family(product: NavcamProduct) -> str:
-    """The INSTRUMENT_ID without its eye: NAVCAM, FRONT_HAZCAM, REAR_HAZCAM ('' when the product has none)."""
-    iid = product.instrument_id.strip().upper()
-    for eye in ("_LEFT", "_RIGHT"):
-        if iid.endswith(eye):
-            return iid[: -len(eye)]
-    return iid
+    """The INSTRUMENT_ID without its eye: NAVCAM, FRONT_HAZCAM, REAR_HAZCAM, or Perseverance's FRONT_HAZCAM_A
+    of FRONT_HAZCAM_LEFT_A (the eye before the string); '' when the product has none."""
+    words = product.instrument_id.strip().upper().split("_")
+    return "_".join(w for w in words if w not in ("LEFT", "RIGHT"))
+
+
+def _right_eye_name(instrument_id: str) -> str:
+    """The right eye's INSTRUMENT_ID of a left one (NAVCAM_LEFT -> NAVCAM_RIGHT, FRONT_HAZCAM_LEFT_A ->
+    FRONT_HAZCAM_RIGHT_A)."""
+    return "_".join("RIGHT" if w == "LEFT" else w for w in instrument_id.strip().upper().split("_"))
 
 
 def _check_same_camera(left: NavcamProduct, right: NavcamProduct, not_partner: str) -> None:
@@ -217,7 +247,7 @@ def _check_same_camera(left: NavcamProduct, right: NavcamProduct, not_partner: s
     lfam, rfam = _camera_family(left), _camera_family(right)
     if lfam and rfam and lfam != rfam:
         raise DesignationError(f"{not_partner}: INSTRUMENT_ID {right.instrument_id} is another camera than "
-                               f"{left.instrument_id}; allowed: {lfam}_RIGHT")
+                               f"{left.instrument_id}; allowed: {_right_eye_name(left.instrument_id)}")
 
 
 def check_stereo_partner(left: NavcamProduct, right: NavcamProduct) -> float:
@@ -254,10 +284,21 @@ def check_stereo_partner(left: NavcamProduct, right: NavcamProduct) -> float:
     return baseline
 
 
+def _pose_change(left: NavcamProduct, right: NavcamProduct) -> tuple[float, float]:
+    """How far (m) and by how much (deg) the rover moved between the two products. Where a product gives
+    no attitude (a Perseverance raw image) only the site positions its record gives are compared: 0 deg."""
+    try:
+        dT = left.T_site_rover.inverse().compose(right.T_site_rover)
+        return float(np.linalg.norm(dT.translation_m)), _angle_deg(dT.rotation)
+    except FrameError:
+        a, b = left.T_site_rover, right.T_site_rover
+        ta = a.known_translation_m if isinstance(a, UnknownPose) else a.translation_m
+        tb = b.known_translation_m if isinstance(b, UnknownPose) else b.translation_m
+        return (0.0 if ta is None or tb is None else float(np.linalg.norm(np.asarray(tb) - np.asarray(ta)))), 0.0
+
+
 def _check_same_pose(left: NavcamProduct, right: NavcamProduct, not_partner: str) -> None:
-    dT = left.T_site_rover.inverse().compose(right.T_site_rover)
-    moved_m = float(np.linalg.norm(dT.translation_m))
-    turned_deg = _angle_deg(dT.rotation)
+    moved_m, turned_deg = _pose_change(left, right)
     if moved_m > PARTNER_POSE_TOL_M or turned_deg > PARTNER_ANGLE_TOL_DEG:
         raise DesignationError(
             f"{not_partner}: taken at another rover pose ({moved_m:.3f} m and {turned_deg:.2f} deg apart; "
@@ -294,7 +335,9 @@ def _line_of_sight_3sigma(cov: np.ndarray, p: np.ndarray, C: np.ndarray) -> floa
 
 
 def _site_elevation_deg(left: NavcamProduct, px: np.ndarray) -> float:
-    _, el = azimuth_elevation(left.T_site_rover.apply_vector(left.camera.unproject(px)))
+    """The pick's ray's elevation above the site's horizon (deg); above the rover's own x-y plane where the
+    product gives no rover attitude (`advisor.rays_to_level_frame`)."""
+    _, el = azimuth_elevation(rays_to_level_frame(left, left.camera.unproject(px)))
     return float(np.degrees(el))
 
 
@@ -374,13 +417,14 @@ def _stereo_designation(left: NavcamProduct, px: np.ndarray, right_xy: np.ndarra
                         cov_rover: np.ndarray, origin: np.ndarray, mast: NavcamMast) -> Designation:
     """The stereo designation's geometry: its point and covariance in both frames, range from the left
     ray's origin (C, or the pick's entrance pupil) and its 3 sigma along the line of sight."""
-    R = left.T_site_rover.rotation
+    site = SiteAnswer.of(left, p_rover, cov_rover)
     caz, cel = _centering(p_rover, mast)
     return Designation(
         pixel=(float(px[0]), float(px[1])), right_pixel=(float(right_xy[0]), float(right_xy[1])),
         stereo_score=None, disparity_px=None, range_m=float(np.linalg.norm(p_rover - origin)),
         range_3sigma_m=_line_of_sight_3sigma(cov_rover, p_rover, origin), p_rover_m=p_rover,
-        p_site_m=left.T_site_rover.apply(p_rover), cov_p_rover_m2=cov_rover, cov_p_site_m2=R @ cov_rover @ R.T,
+        p_site_m=site.p_site_m, cov_p_rover_m2=cov_rover, cov_p_site_m2=site.cov_p_site_m2,
+        site_frame_unavailable=site.unavailable,
         method="stereo", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
         centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path))
 
@@ -571,6 +615,21 @@ def ground_plane_range_sigma_m(ray_z: float, range_m: float) -> float:
     return sigma_h / ray_z
 
 
+def _check_ground_plane_known(left: NavcamProduct) -> None:
+    """The ground-plane fallback's height of the rover frame above the ground is MER's
+    (`GROUND_PLANE_Z_ROVER_M`): refuse it, by name, for a Curiosity or Perseverance product, whose rover
+    frame's height above the ground is not known here."""
+    if msl_products.is_msl_label(left.label):
+        rover = "a Curiosity"
+    elif left.source_format == m2020_products.SOURCE_FORMAT:
+        rover = "a Perseverance"
+    else:
+        return
+    raise DesignationError(f"{left.path}: the left-image ground-plane range needs the rover frame's height above "
+                           f"the ground, known here for MER ({GROUND_PLANE_Z_ROVER_M} m) and not for {rover} "
+                           f"product; give a range (--range-m) or the right image (--right)")
+
+
 def designate_left_only(left: NavcamProduct, pixel_xy: tuple[float, float], *, range_m: float | None = None,
                         params: VttParams | None = None, mast: NavcamMast | None = None,
                         ground_z_rover_m: float = GROUND_PLANE_Z_ROVER_M, advise: bool = True,
@@ -593,6 +652,7 @@ def designate_left_only(left: NavcamProduct, pixel_xy: tuple[float, float], *, r
         sigma_along = GIVEN_RANGE_SIGMA_FRACTION * rng
         method = "given_range"
     else:
+        _check_ground_plane_known(left)
         dz = ground_z_rover_m - origin[2]
         if ray[2] <= 1e-6 or dz <= 0:
             el = _site_elevation_deg(left, px)
@@ -610,12 +670,13 @@ def designate_left_only(left: NavcamProduct, pixel_xy: tuple[float, float], *, r
     c = np.cross(a, b)
     s_across = across_sigma * rng
     cov_rover = (sigma_along**2) * np.outer(a, a) + (s_across**2) * (np.outer(b, b) + np.outer(c, c))
-    R = left.T_site_rover.rotation
+    site = SiteAnswer.of(left, p_rover, cov_rover)
     caz, cel = _centering(p_rover, mast)
     d = Designation(
         pixel=(float(px[0]), float(px[1])), right_pixel=None, stereo_score=None, disparity_px=None,
         range_m=rng, range_3sigma_m=3.0 * sigma_along, p_rover_m=p_rover,
-        p_site_m=left.T_site_rover.apply(p_rover), cov_p_rover_m2=cov_rover, cov_p_site_m2=R @ cov_rover @ R.T,
+        p_site_m=site.p_site_m, cov_p_rover_m2=cov_rover, cov_p_site_m2=site.cov_p_site_m2,
+        site_frame_unavailable=site.unavailable,
         method=method, pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
         centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path))
     if advise:
@@ -645,7 +706,10 @@ def designate_point(p_m: Any, frame: str, left: NavcamProduct, *, mast: NavcamMa
     if frame == "rover":
         p_rover = p
     elif frame == "site":
-        p_rover = left.T_site_rover.inverse().apply(p)
+        try:
+            p_rover = left.T_site_rover.inverse().apply(p)
+        except FrameError as err:
+            raise DesignationError(f"a site-frame point needs the rover's pose: {err}") from err
     else:
         raise DesignationError(f"frame must be 'rover' or 'site', got {frame!r}")
     lc = left.camera
@@ -655,12 +719,13 @@ def designate_point(p_m: Any, frame: str, left: NavcamProduct, *, mast: NavcamMa
         raise DesignationError(f"the {frame}-frame point {p.tolist()} is behind the left camera of "
                                f"{left.path}: {err}") from err
     cov_rover = np.eye(3) * sigma_m * sigma_m
-    R = left.T_site_rover.rotation
+    site = SiteAnswer.of(left, p_rover, cov_rover)
     caz, cel = _centering(p_rover, mast)
     d = Designation(
         pixel=(float(xy[0]), float(xy[1])), right_pixel=None, stereo_score=None, disparity_px=None,
         range_m=float(np.linalg.norm(p_rover - lc.C)), range_3sigma_m=3.0 * sigma_m, p_rover_m=p_rover,
-        p_site_m=left.T_site_rover.apply(p_rover), cov_p_rover_m2=cov_rover, cov_p_site_m2=R @ cov_rover @ R.T,
+        p_site_m=site.p_site_m, cov_p_rover_m2=cov_rover, cov_p_site_m2=site.cov_p_site_m2,
+        site_frame_unavailable=site.unavailable,
         method=f"{frame}_point", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
         centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path),
         in_image=bool(lc.contains(np.asarray(xy))[0]))

@@ -77,7 +77,9 @@ def _run(args: argparse.Namespace) -> int:
         ("pixel", data["pixel"]), ("right_pixel", data["right_pixel"]), ("stereo_score", data["stereo_score"]),
         ("disparity_px", data["disparity_px"]), ("method", data["method"]),
         ("range_m", f"{d.range_m:.3f} +/- {d.range_3sigma_m:.3f} (3 sigma)"),
-        ("p_rover_m", data["p_rover_m"]), ("p_site_m", data["p_site_m"]),
+        ("p_rover_m", data["p_rover_m"]),
+        ("p_site_m", data["p_site_m"] if d.site_frame_unavailable is None else
+         f"not made: {d.site_frame_unavailable}"),
         ("ellipsoid_3sigma_axes_m", data["ellipsoid_3sigma_axes_m"]),
         ("centering_pma_az_el_deg", (data["centering_pma_az_deg"], data["centering_pma_el_deg"])),
     ]

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ground import msl_products
+from ground import m2020_products, msl_products
 from ground.navcam_product import NavcamProduct
 from tracker.camera import CameraModel
 from tracker.dense_stereo import CAHVORE_MAP_RANGE_M, common_linear_pair, pixel_map
@@ -79,12 +79,29 @@ MSL_NAVCAM_PAIR = StereoPairSpec("MSL Navcam", (0.3, 0.55), 1.0, NAVCAM_POINTING
 MSL_HAZCAM_PAIR = StereoPairSpec("MSL Hazcam", (0.05, 0.25), 0.3, HAZCAM_POINTING_SIGMA_PX)
 
 
+#: Perseverance Navcam: 0.424 m baseline (Maki et al. 2020, "The Mars 2020 Engineering Cameras and
+#: Microphone on the Perseverance Rover", Space Sci. Rev. 216:137, as cited in
+#: tracker/sim/cameras/m2020_navcam_left.yaml), the band and the rest as MSL's Navcam (estimates); no
+#: nearest-depth rule derived (the default search)
+M2020_NAVCAM_PAIR = StereoPairSpec("M2020 Navcam", (0.3, 0.55), 1.0, NAVCAM_POINTING_SIGMA_PX)
+#: Perseverance front Hazcams: 0.248 m baseline (Maki et al. 2020, as cited in
+#: tracker/sim/cameras/m2020_front_hazcam.yaml), the band an estimate around it; the nearest range and
+#: pointing as MER's Hazcams (estimates), and the terrain search reaches that nearest range along the axis:
+#: on simulated pairs the ground in front of the wheels lies at 160-400 px of disparity, past the 128 px
+#: default (tests/ground/test_terrain_m2020_hazcam.py)
+M2020_HAZCAM_PAIR = StereoPairSpec("M2020 Hazcam", (0.15, 0.35), 0.3, HAZCAM_POINTING_SIGMA_PX,
+                                   terrain_nearest_depth_m=0.3)
+
+
 def pair_spec(product: NavcamProduct) -> StereoPairSpec:
     """The spec of the product's camera pair: an MSL product's by its camera (`msl_products.msl_camera`),
-    else by its INSTRUMENT_ID (FRONT_/REAR_HAZCAM_*, else Navcam)."""
+    a Perseverance raw image's by its instrument, else by its INSTRUMENT_ID (FRONT_/REAR_HAZCAM_*, else
+    Navcam)."""
     if msl_products.is_msl_label(product.label):
         cam = msl_products.msl_camera(product.label, product.path)
         return MSL_NAVCAM_PAIR if cam.on_mast else MSL_HAZCAM_PAIR
+    if product.source_format == m2020_products.SOURCE_FORMAT:
+        return M2020_HAZCAM_PAIR if "HAZCAM" in product.instrument_id.upper() else M2020_NAVCAM_PAIR
     return HAZCAM_PAIR if "HAZCAM" in product.instrument_id.upper() else NAVCAM_PAIR
 
 

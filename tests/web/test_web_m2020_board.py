@@ -69,7 +69,7 @@ def test_a_click_on_the_plane_lands_on_its_pixel(board) -> None:  # type: ignore
         assert got == pytest.approx(px, abs=1e-6)
 
 
-def test_a_ground_plane_pick_is_refused_by_the_missing_attitude(board) -> None:  # type: ignore[no-untyped-def]
+def test_a_ground_plane_pick_is_refused_by_the_unknown_rover_height(board) -> None:  # type: ignore[no-untyped-def]
     _, left = board
-    with pytest.raises(VttError, match=rf"{NLF}-metadata.json: no rover attitude"):
+    with pytest.raises(VttError, match=r"not for a Perseverance product; give a range \(--range-m\) or the right"):
         backend.designate_range(left, None, (644.0, 700.0))

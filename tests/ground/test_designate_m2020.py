@@ -1,0 +1,89 @@
+"""Designation on simulated Perseverance pairs (`vtt render --rover m2020`, Navcam and front Hazcam): the
+raw-image record gives no rover attitude, so the answer is made in the rover frame and the site frame is
+refused by name; each stereo point lies within its stated 3 sigma of the rendered truth."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.cli_run import run_error, vtt_json
+from web.cli import main
+
+#: picks on the ground of each pair (x, y in the 1280 x 960 stored pixels), a 3 x 3 grid: the Navcam's over
+#: the lower half of its image (2.7-4.1 m); the fish-eye Hazcam's nearer its middle rows, 0.8-3 m ahead (its
+#: lowest rows see the ground under half a metre away, where the views differ too much for a 21 px template)
+PICKS = {camera: [(float(x), float(y)) for y in rows for x in (340, 640, 940)]
+         for camera, rows in (("navcam", (520, 660, 800)), ("front-hazcam", (330, 420, 510)))}
+
+
+#: measured on seed 0 (2026-12-24): the Navcam 9 of 9 designated, all within 3 sigma (0.5-1.4 cm at 2.7-4.1 m);
+#: the Hazcam 4 of 9 (the rest score 0.62-0.68 < 0.70) and 2 of those 4 within 3 sigma (at 0.72-0.78 m the
+#: errors are 1.2-1.3 cm against a stated 3 sigma of 0.8-1.2 cm). Opportunity's Hazcam pair, rendered and
+#: designated the same way, keeps 36 of 40 (tests/ground/test_designate_hazcam.py); what makes the
+#: Perseverance pair worse (its derived model, the 4 x 4 binned pixels, the wider field) was not found
+HAZCAM_SHORTFALL = pytest.mark.xfail(strict=True, reason="Perseverance front Hazcam designations: 4 of 9 "
+                                     "made, 2 of them within 3 sigma (see HAZCAM_SHORTFALL's comment)")
+
+
+@pytest.fixture(scope="module", params=["navcam", "front-hazcam"])
+def pair(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict]:
+    d = tmp_path_factory.mktemp(f"m2020_{request.param}")
+    rendered = vtt_json(["render", "default", "--rover", "m2020", "--camera", request.param, "--seed", "0",
+                         "--out", str(d)])
+    return request.param, rendered
+
+
+def _products(rendered: dict) -> tuple[str, str]:
+    return rendered["left"], rendered["right"]
+
+
+def test_stereo_designations_lie_within_their_3_sigma_of_the_truth(pair: tuple[str, dict],
+                                                                  capsys: pytest.CaptureFixture[str],
+                                                                  request: pytest.FixtureRequest) -> None:
+    camera, rendered = pair
+    if camera == "front-hazcam":
+        request.applymarker(HAZCAM_SHORTFALL)
+    left, right = _products(rendered)
+    truth = np.load(rendered["xyz_truth"]).astype(np.float64)
+    made, inside, lines = 0, 0, []
+    for x, y in PICKS[camera]:
+        code = main(["designate", "--left", left, "--right", right, "--pixel", str(x), str(y), "--json"])
+        out = capsys.readouterr()
+        if code != 0:
+            lines.append(f"{camera} ({x:g}, {y:g}): {out.err.strip()}")
+            continue
+        d = json.loads(out.out)
+        made += 1
+        assert d["p_site_m"] is None and "no rover attitude" in d["site_frame_unavailable"]
+        t = truth[int(round(y)), int(round(x))]
+        err = np.asarray(d["p_rover_m"]) - t
+        cov = np.asarray(d["cov_p_rover_m2"])
+        mahalanobis = float(np.sqrt(err @ np.linalg.solve(cov, err)))
+        lines.append(f"{camera} ({x:g}, {y:g}): range {d['range_m']:.3f} +/- {d['range_3sigma_m']:.3f} m, "
+              f"error {100 * np.linalg.norm(err):.1f} cm, {mahalanobis:.2f} sigma")
+        inside += mahalanobis <= 3.0
+    with capsys.disabled():
+        print("\n" + "\n".join(lines))
+    assert made >= 7, f"{made} of {len(PICKS[camera])} picks designated"
+    assert inside >= made - 1, f"{inside} of {made} within 3 sigma"
+
+
+def test_a_site_frame_point_is_refused_by_the_missing_attitude(pair: tuple[str, dict],
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    _, rendered = pair
+    left, _ = _products(rendered)
+    assert "no rover attitude" in run_error(capsys, "designate", "--left", left, "--site", "3", "0", "0")
+
+
+def test_the_other_cameras_right_eye_is_refused_by_name(pair: tuple[str, dict], tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    camera, rendered = pair
+    left, _ = _products(rendered)
+    other = vtt_json(["render", "default", "--rover", "m2020", "--camera",
+                      "navcam" if camera != "navcam" else "front-hazcam", "--seed", "0", "--out", str(tmp_path)])
+    err = run_error(capsys, "designate", "--left", left, "--right", other["right"], "--pixel", "640", "660")
+    assert "is not the stereo partner" in err
