@@ -65,6 +65,8 @@ class Served:
     url: str
     ws: Path
     log: list[str] = field(default_factory=list)
+    #: the server process (a test may kill it; the block's end then only reaps it)
+    proc: subprocess.Popen[str] | None = None
 
     def wait_for_line(self, pattern: re.Pattern[str], timeout_s: float) -> re.Match[str] | None:
         deadline = time.monotonic() + timeout_s
@@ -107,7 +109,7 @@ def serving(ws: Path, extra_args: Sequence[str] = (), *, start_timeout_s: float 
             pytest.fail("vtt serve did not print its URL:\n" + "".join(log[-40:]))
         # the printed URL carries this start's access token; without it the server answers 403
         assert re.search(r"\?token=[A-Za-z0-9_-]{20,}$", url), url
-        yield Served(url=url, ws=ws, log=log)
+        yield Served(url=url, ws=ws, log=log, proc=proc)
     finally:
         proc.send_signal(signal.SIGINT)
         try:
