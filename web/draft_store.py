@@ -1,12 +1,16 @@
-"""The web's one draft store: the shared draft, its undo history, its debounced autosave, and the
-analysis of each draft revision (validation, flight rules, timeline) shared by every tab.
+"""The web's one draft store: the shared draft, its undo history, its autosave, and the analysis of
+each draft revision (validation, flight rules, timeline) shared by every tab.
 
 Changes are announced on typed topics (`DraftStore.changes`, `DraftStore.save_failed`). An analysis
 runs off `AppState.lock`, once per document: tabs showing the same revision get the same `Analysis`
 object, and a tab asking while another computes it waits for that result instead of computing its own.
-The autosave writes the draft and the undo history (atomically, each its own file) from one writer
-thread, a short while after the last change, with the lock held only to take the snapshot; a kill -9
-loses at most the edits of the last `AUTOSAVE_MAX_DELAY_S`.
+
+A committed edit is on disk before any tab shows it: `DraftStore.changed` writes the draft and its undo
+history (atomically, each its own file; the lock held only to take the snapshot) and only then tells
+the tabs to redraw. Edits of several tabs at once share a write. A kill -9 therefore loses no edit a
+tab has shown; it can lose an edit whose write it interrupted (no tab shows it yet), each tab's open
+command form and a name typed but not submitted (docs/ui.md#what-a-kill--9-loses). A change recorded
+without `changed` is still written by the debounced writer within `AUTOSAVE_MAX_DELAY_S`.
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ from web.workspace import DRAFT_FILE, SEQUENCES_DIR, Workspace, WorkspaceError
 log = logging.getLogger(__name__)
 
 UNDO_FILE = "state/undo.json"
-AUTOSAVE_DEBOUNCE_S = 0.25   # edits closer than this share one write
-AUTOSAVE_MAX_DELAY_S = 1.0   # a steady stream of edits is still written this often: what a kill -9 can lose
+AUTOSAVE_DEBOUNCE_S = 0.25   # a change recorded without `changed` is written this long after the last one
+AUTOSAVE_MAX_DELAY_S = 1.0   # ... and at most this long after the first unwritten one
 ANALYSES_KEPT = 32           # the committed revisions and open forms of a few tabs
 DEFERRED_DELAY_S = 0.03      # after the step lists of every tab went out
 IDLE_EXIT_S = 30.0           # a writer or drawing thread with nothing to do goes (the next request starts one)
@@ -156,9 +160,12 @@ class Analyser:
 
 
 class Autosaver:
-    """Calls `write()` from one thread, `debounce_s` after the last `request()` (at most `max_delay_s`
-    after the first unwritten one). `write` takes its own snapshot, so a later write always holds a
-    later state; `flush()` writes now, on the caller's thread."""
+    """Calls `write()`, which takes its own snapshot, so a later write always holds a later state.
+
+    `flush()` writes on the caller's thread what was requested before it, unless a write that began
+    after those requests already holds them (a tab's commit that waits for another's write is covered
+    by it). A request no flush follows is written from one thread `debounce_s` after the last one (at
+    most `max_delay_s` after the first)."""
 
     def __init__(self, write: Callable[[], None], *, debounce_s: float = AUTOSAVE_DEBOUNCE_S,
                  max_delay_s: float = AUTOSAVE_MAX_DELAY_S,
@@ -171,16 +178,20 @@ class Autosaver:
         self._write_lock = threading.Lock()
         self._first: float | None = None   # monotonic time of the first unwritten request
         self._last = 0.0
+        self._requested = 0                # requests so far
+        self._written = 0                  # requests the last good write began after
         self._closed = False
         self._thread: threading.Thread | None = None
         self.writes = 0
 
     def request(self) -> None:
+        """Note a change (made before this call) to be written."""
         with self._cond:
             now = time.monotonic()
             if self._first is None:
                 self._first = now
             self._last = now
+            self._requested += 1
             if self._thread is None and not self._closed:
                 self._thread = threading.Thread(target=self._run, name="draft-autosave", daemon=True)
                 self._thread.start()
@@ -208,27 +219,27 @@ class Autosaver:
                     self._cond.wait(wait)
                 if self._first is None:
                     continue  # a flush wrote it meanwhile
-                self._first = None
-            self._write_now()
+            self.flush()
 
-    def flush(self) -> None:
-        """Write now if anything is unwritten (shutdown, tests)."""
-        with self._cond:
-            if self._first is None:
-                return
-            self._first = None
-        self._write_now()
-
-    def _write_now(self) -> None:
+    def flush(self) -> bool:
+        """Write now what was requested so far, unless a write holds it already; False when the write
+        failed (`on_error` was told)."""
         with self._write_lock:
+            with self._cond:
+                upto = self._requested
+                self._first = None
+            if upto <= self._written:
+                return True
             try:
-                self._write()
+                self._write()  # its snapshot is taken now: it holds every change requested up to `upto`
             except WorkspaceError as err:
                 log.warning("draft autosave failed: %s", err)
                 if self._on_error is not None:
                     self._on_error(err)
-                return
+                return False
+            self._written = upto
             self.writes += 1
+            return True
 
     def close(self) -> None:
         """Write what is left and stop the writer thread."""
@@ -345,8 +356,10 @@ class DraftStore:
             shared.recorded.subscribe(self._recorded)
 
     def changed(self, client: Any = None) -> None:
-        """After a change to the shared draft (the lock released): autosave soon, and every tab redraws."""
+        """After a change to the shared draft (the lock released): written to disk, then every tab redraws
+        (a write that fails is announced on `save_failed`, and the tabs still show the change)."""
         self.autosave.request()
+        self.autosave.flush()
         with self.lock:
             revision = self.shared.revision
         self.changes.publish(DraftChanged(revision, client))
@@ -373,9 +386,11 @@ class DraftStore:
 
     def _write(self) -> None:
         doc, history = self.snapshot()
-        # the history first: a draft newer than its history is restored with its own state on top
-        self.workspace.write_json(UNDO_FILE, history)
+        # the draft first: a kill between the two leaves a draft newer than its history, which is
+        # restored with its own state on top (Undo then goes to the history's last state)
         self.workspace.write_json(DRAFT_FILE, doc)
+        # compact: json's C encoder (an indented file is encoded in Python, 10x slower for 100 states)
+        self.workspace.write_text(UNDO_FILE, json.dumps(history, separators=(",", ":")) + "\n")
 
     def close(self) -> None:
         self.deferred.close()

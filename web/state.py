@@ -4,7 +4,7 @@ One `AppState` per server, shared by every browser tab; callbacks run in viser's
 read-modify-write holds `state.lock`. The draft's committed steps are shared (`SharedDraft`, with
 revisions) and held with its undo history, autosave and analyses by `state.drafts` (web.draft_store);
 each tab keeps its own form and pick in its panels. Picks autosave on every change, the draft and its
-undo history a moment after the last change; all load back on start, when stale temporary files of
+undo history on every committed change before any tab shows it; all load back on start, when stale temporary files of
 interrupted writes go.
 """
 
@@ -116,8 +116,10 @@ class AppState:
         self.workspace.write_json(PICKS_FILE, doc)
 
     def autosave_draft(self) -> None:
-        """Write the draft (with the plan's list) and its undo history soon, off the lock."""
+        """Write the draft (with the plan's list) and its undo history now, off the lock (call it with
+        the lock released, before the tabs show the change)."""
         self.drafts.autosave.request()
+        self.drafts.autosave.flush()
 
     def save_draft(self) -> None:
         """Write the draft and its undo history now (shutdown; tests)."""

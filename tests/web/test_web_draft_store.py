@@ -1,5 +1,6 @@
-"""The draft store (web/draft_store.py): one analysis per edit however many tabs show it, a debounced
-autosave written off the lock, undo history back after a kill -9, and the name committed on Enter."""
+"""The draft store (web/draft_store.py): one analysis per edit however many tabs show it, the autosave
+written off the lock (debounced for changes no tab was told of), undo history back after a kill -9, and
+the name committed on Enter. tests/web/test_web_restart_store.py holds what a kill -9 may lose."""
 
 from __future__ import annotations
 
@@ -44,9 +45,14 @@ class CountingWorkspace(Workspace):
         return super().write_json(rel, data)
 
 
-def _add(state: AppState, mnemonic: str, **args: float) -> None:
+def _record(state: AppState, mnemonic: str, **args: float) -> None:
+    """A step added without `DraftStore.changed` (no tab told): only the debounced writer saves it."""
     with state.lock:
         state.shared.add(DraftCommand(mnemonic, dict(args)), "tab 1", state.shared.generation)
+
+
+def _add(state: AppState, mnemonic: str, **args: float) -> None:
+    _record(state, mnemonic, **args)
     state.drafts.changed()
 
 
@@ -117,13 +123,13 @@ def test_tabs_asking_at_once_wait_for_one_analysis(monkeypatch: pytest.MonkeyPat
     assert analyser.analyse(dict(doc, sol=2), "sequences/t.yaml") is not results[0] and len(calls) == 2
 
 
-def test_many_quick_edits_are_written_once_after_the_debounce_and_the_file_is_complete(tmp_path: Path) -> None:
+def test_many_quick_changes_no_tab_was_told_of_are_written_once_after_the_debounce(tmp_path: Path) -> None:
     ws = CountingWorkspace(tmp_path / "ws")
     state = AppState(ws)
     state.drafts.autosave.debounce_s = 0.3
     state.drafts.autosave.max_delay_s = 30.0
     for k in range(40):
-        _add(state, "SEQ_WAIT", duration_s=float(k + 1))
+        _record(state, "SEQ_WAIT", duration_s=float(k + 1))
     assert ws.draft_writes == 0  # nothing written while the edits keep coming
     assert _wait(lambda: ws.draft_writes >= 1)
     time.sleep(1.0)  # three debounce periods more: no second write of the same state
@@ -140,8 +146,8 @@ def test_a_steady_stream_of_edits_is_still_written_within_the_longest_delay(tmp_
     state.drafts.autosave.debounce_s = 0.2
     state.drafts.autosave.max_delay_s = 0.5
     deadline = time.monotonic() + 1.6
-    while time.monotonic() < deadline:  # an edit every 50 ms: never a 200 ms pause
-        _add(state, "VTT_UPDATE")
+    while time.monotonic() < deadline:  # a change every 50 ms: never a 200 ms pause
+        _record(state, "VTT_UPDATE")
         time.sleep(0.05)
     assert ws.draft_writes >= 2
 

@@ -116,7 +116,7 @@ def test_edits_made_before_a_kill_9_come_back_after_the_restart(workspace: Path,
         pg.screenshot(path=str(SHOTS / "restart_01_before_kill.png"), full_page=True)
         pg.close()
     on_disk = json.loads((workspace / "state" / "draft.json").read_text())
-    assert [c["args"]["duration_s"] for c in on_disk["sequence"]["commands"]] == [9001, 9002, 9003]
+    assert [c["args"]["duration_s"] for c in on_disk["sequence"]["commands"]] == [9001.0, 9002.0, 9003.0]
     with serving(workspace) as second:
         pg = open_ui(context, second.url)
         _sequence_tab(pg)

@@ -146,8 +146,7 @@ def test_two_panels_share_the_list_keep_their_forms_and_replacing_keeps_the_old_
         assert errors == []
         assert sorted(c.mnemonic for c in state.draft.commands) == ["SEQ_WAIT", "VTT_UPDATE"]
         assert "SEQ_WAIT" in b.h.steps.content and "VTT_UPDATE" in a.h.steps.content  # both redrawn
-        assert state.drafts.autosave.dirty  # an autosave is due
-        state.drafts.autosave.flush()
+        assert not state.drafts.autosave.dirty  # both commits were written before the tabs redrew
         saved = state.workspace.read_json("state/draft.json")
         assert len(saved["sequence"]["commands"]) == 2
         b.new_sequence()
