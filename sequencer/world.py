@@ -122,17 +122,18 @@ class SimWorld:
         """A rover at the scene's start, with the scene's error sources (image visual odometry and
         the stereo height map from this rig when the scene asks for them) and the overrides'."""
         from tracker.sim.estimators import WheelOdometryImu
-        from tracker.sim.rig import rover_error_kwargs
+        from tracker.sim.rig import rover_error_options
         from tracker.sim.rover import RoverSim
 
-        kwargs: dict[str, Any] = rover_error_kwargs(self.scene.errors, self.rig)
+        options = rover_error_options(self.scene.errors, self.rig)
         o = self.overrides
         if o.visual_odometry is not None:
-            kwargs["visual_odometry"] = o.visual_odometry
+            options = dataclasses.replace(options, visual_odometry=o.visual_odometry)
         if o.gyro_bias_rad_per_m is not None:  # the drawn gyro drift, on the scene's attitude noise
-            wheel = kwargs.get("wheel_odometry", WheelOdometryImu())
-            kwargs["wheel_odometry"] = dataclasses.replace(wheel, gyro_bias_rad_per_m=o.gyro_bias_rad_per_m)
-        return RoverSim.from_scene(self.scene, seed=self.seed, **kwargs)
+            wheel = options.wheel_odometry or WheelOdometryImu()
+            options = dataclasses.replace(options, wheel_odometry=dataclasses.replace(
+                wheel, gyro_bias_rad_per_m=o.gyro_bias_rad_per_m))
+        return RoverSim.from_scene(self.scene, seed=self.seed, options=options)
 
 
 def build_world(scene: Scene | SceneRef, seed: int, overrides: WorldOverrides | None = None) -> SimWorld:

@@ -9,7 +9,7 @@ import pytest
 from tests.sim.rock_world import build_rock_world, flat_ground_errors
 from tracker.sim.autonav import HAZARD_OBSTACLE, HAZARD_UNKNOWN
 from tracker.sim.error_sources import ErrorSources
-from tracker.sim.rig import rover_error_kwargs
+from tracker.sim.rig import rover_error_options
 from tracker.sim.rover import RoverSim
 
 
@@ -56,8 +56,8 @@ def test_cells_stereo_never_saw_are_unknown(rock_world) -> None:
 
 def test_the_rover_steers_around_the_rock_on_its_stereo_map(rock_world) -> None:
     scene, rig, _, _ = rock_world
-    kwargs = rover_error_kwargs(ErrorSources(autonav_map="stereo"), rig)
-    rover = RoverSim.from_scene(scene, seed=0, **kwargs)
+    options = rover_error_options(ErrorSources(autonav_map="stereo"), rig)
+    rover = RoverSim.from_scene(scene, seed=0, options=options)
     goal = rover.T_site_rover_true.apply(np.array([5.0, 0.3, 0.0]))[:2]  # through the rock
     choice = rover.choose_arc(goal, 0.5)
     assert choice.safe

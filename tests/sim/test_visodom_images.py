@@ -13,8 +13,8 @@ import yaml
 
 from tracker.frames import Pose
 from tracker.sim.error_sources import ErrorSources
-from tracker.sim.rig import SimRig, rover_error_kwargs
-from tracker.sim.rover import RoverSim, SlipModel
+from tracker.sim.rig import SimRig, rover_error_options
+from tracker.sim.rover import RoverOptions, RoverSim, SlipModel
 from tracker.sim.visodom_images import ImageVisualOdometry, rigid_fit, straight_drive_errors
 
 
@@ -47,9 +47,9 @@ def test_vo_on_textured_ground_has_the_published_error(default_scene, textured_r
 
 
 def test_vo_corrects_the_slip_that_wheel_odometry_misses(default_scene, textured_rig) -> None:
-    kwargs = rover_error_kwargs(ErrorSources(visual_odometry="images"), textured_rig)
-    assert isinstance(kwargs["visual_odometry"], ImageVisualOdometry)
-    rover = RoverSim.from_scene(default_scene, seed=0, estimator="visual", **kwargs)
+    options = rover_error_options(ErrorSources(visual_odometry="images"), textured_rig)
+    assert isinstance(options.visual_odometry, ImageVisualOdometry)
+    rover = RoverSim.from_scene(default_scene, seed=0, estimator="visual", options=options)
     blind = RoverSim.from_scene(default_scene, seed=0)
     for _ in range(3):
         rover.drive_straight(0.5)
@@ -61,7 +61,7 @@ def test_vo_corrects_the_slip_that_wheel_odometry_misses(default_scene, textured
 
 def test_vo_refuses_a_step_larger_than_mer_allowed(default_scene, textured_rig) -> None:
     vo = ImageVisualOdometry(textured_rig)
-    rover = RoverSim.from_scene(default_scene, seed=1, estimator="visual", visual_odometry=vo)
+    rover = RoverSim.from_scene(default_scene, seed=1, estimator="visual", options=RoverOptions(visual_odometry=vo))
     rec = rover.drive_straight(1.0)
     assert rec.visual_odometry == "failed"
     assert "motion too large to track" in rec.visual_odometry_reason
@@ -83,8 +83,8 @@ def test_vo_on_featureless_ground_fails_for_too_few_features(tmp_path: Path) -> 
         "rocks": {"count": 0, "far_count": 0}}))
     scene = load_scene(path)
     rig = SimRig.build(scene, 0, renderer=Renderer(scene, textured=False))
-    rover = RoverSim.from_scene(scene, seed=0, estimator="visual", visual_odometry=ImageVisualOdometry(rig),
-                                slip=SlipModel.none())
+    rover = RoverSim.from_scene(scene, seed=0, estimator="visual",
+                                options=RoverOptions(visual_odometry=ImageVisualOdometry(rig), slip=SlipModel.none()))
     rec = rover.drive_straight(0.4)
     assert rec.visual_odometry == "failed"
     assert "too few features" in rec.visual_odometry_reason, rec.visual_odometry_reason

@@ -14,6 +14,7 @@ from tracker.frames import Pose
 from tracker.mast import NavcamMast
 from tracker.sim.error_sources import ErrorSources, PmaPointing, icer_like
 from tracker.sim.render import Renderer
+from tracker.sim.rover import RoverOptions
 from tracker.sim.scene import scene_rover
 
 
@@ -79,22 +80,22 @@ class SimRig:
         return out[0], out[1]
 
 
-def rover_error_kwargs(errors: ErrorSources, rig: SimRig | None = None) -> dict[str, Any]:
-    """Keyword arguments of `RoverSim` that carry the attitude estimate's error (none when ideal or
-    when the scene leaves the estimator's own default) and, given a rig, the estimators that work from
-    its rendered images (`visual_odometry: images`, `autonav_map: stereo`)."""
+def rover_error_options(errors: ErrorSources, rig: SimRig | None = None) -> RoverOptions:
+    """The `RoverOptions` that carry the attitude estimate's error (none when ideal or when the scene
+    leaves the estimator's own default) and, given a rig, the estimators that work from its rendered
+    images (`visual_odometry: images`, `autonav_map: stereo`); the rest are RoverOptions' defaults."""
     from tracker.sim.estimators import WheelOdometryImu
 
-    out: dict[str, Any] = {}
+    options = RoverOptions()
     if errors.visual_odometry == "images" and rig is not None:
         from tracker.sim.visodom_images import ImageVisualOdometry
 
-        out["visual_odometry"] = ImageVisualOdometry(rig)
+        options = dataclasses.replace(options, visual_odometry=ImageVisualOdometry(rig))
     if errors.autonav_map == "stereo" and rig is not None:
         from tracker.sim.autonav_stereo import StereoHeightMapper
 
-        out["height_mapper"] = StereoHeightMapper(rig)
+        options = dataclasses.replace(options, height_mapper=StereoHeightMapper(rig))
     if errors.is_ideal or errors.attitude_tilt_sigma_mrad is None:
-        return out
-    out["wheel_odometry"] = WheelOdometryImu(tilt_sigma_rad=1e-3 * errors.attitude_tilt_sigma_mrad)
-    return out
+        return options
+    return dataclasses.replace(options,
+                               wheel_odometry=WheelOdometryImu(tilt_sigma_rad=1e-3 * errors.attitude_tilt_sigma_mrad))

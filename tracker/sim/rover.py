@@ -352,10 +352,11 @@ class RoverSim:
 
     @classmethod
     def from_scene(cls, scene: Any, seed: int = 0, estimator: str = "wheel", *, start: Pose | None = None,
-                   **options: Any) -> RoverSim:
-        """A rover at `scene.rover_start` on `scene.terrain` among `scene.rocks`, with `scene.slip`;
-        `options` are the fields of `RoverOptions` by name (as `tracker.sim.rig.rover_error_kwargs` gives them)."""
-        return cls(scene, seed, estimator, start=start, options=RoverOptions(**options))
+                   options: RoverOptions | None = None) -> RoverSim:
+        """A rover at `scene.rover_start` on `scene.terrain` among `scene.rocks`, with `scene.slip` unless
+        `options` say otherwise (`tracker.sim.rig.rover_error_options` builds them from a scene's error
+        sources)."""
+        return cls(scene, seed, estimator, start=start, options=options)
 
     # ----- state -----
     @property

@@ -365,10 +365,10 @@ def straight_drive_errors(scene: Any, rig: Any, *, steps: int = 3, step_m: float
     """Image VO against the truth over a straight drive of `steps` commands of `step_m` on a scene:
     per step the VO status (and reason), the true step length, the VO motion error (m) and the counts.
     For tests and the report (`python -c` on it prints the figures)."""
-    from tracker.sim.rover import RoverSim
+    from tracker.sim.rover import RoverOptions, RoverSim
 
     vo = ImageVisualOdometry(rig)
-    rover = RoverSim.from_scene(scene, seed=seed, estimator="visual", visual_odometry=vo)
+    rover = RoverSim.from_scene(scene, seed=seed, estimator="visual", options=RoverOptions(visual_odometry=vo))
     out: list[dict[str, Any]] = []
     for _ in range(int(steps)):
         rec = rover.drive_straight(float(step_m))
