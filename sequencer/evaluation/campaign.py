@@ -11,6 +11,7 @@ the pose estimate), which is the paper's "without VTT" case.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -22,7 +23,7 @@ import numpy as np
 
 from sequencer.validate import load_valid
 from tracker.errors import SequenceError
-from tracker.sim.scene import SLIP_RANGES, SlipParams
+from tracker.sim.scene import SLIP_RANGES, SceneSpec
 from tracker.stereo import DISPARITY_SIGMA3_PX
 from tracker.support import task_runs as runs_mod
 from tracker.support.safe_yaml import YamlRefusedError, load_yaml_file
@@ -231,24 +232,28 @@ def draw_parameters(spec: CampaignSpec, run_index: int) -> RunParameters:
                          scene_seed=scene_seed if v.scene_seed else None, designation_range_z=z)
 
 
-def varied_scene_data(base: dict[str, Any], p: RunParameters) -> dict[str, Any]:
-    """The scene mapping of one run: slip scaled, the sun moved, a new seed."""
-    data = copy.deepcopy(base)
+def varied_scene_spec(base: SceneSpec, p: RunParameters) -> SceneSpec:
+    """The scene spec of one run: slip scaled, the sun moved, a new seed (the base spec is frozen and
+    stays as it is)."""
+    spec = base
     if p.slip_scale is not None:
-        slip = dict(data.get("slip") or {})
-        default = SlipParams()
-        for key in _SCALED_SLIP_KEYS:
-            # scaled within the range a scene file allows; along-track slip stops short of 100 % (no motion)
-            cap = _MAX_ALONG_SLIP if key == "along" else SLIP_RANGES[key][1]
-            slip[key] = float(min(cap, float(slip.get(key, getattr(default, key))) * p.slip_scale))
-        data["slip"] = slip
+        # scaled within the range a scene file allows; along-track slip stops short of 100 % (no motion)
+        scaled = {key: float(min(_MAX_ALONG_SLIP if key == "along" else SLIP_RANGES[key][1],
+                                 float(getattr(base.slip, key)) * p.slip_scale)) for key in _SCALED_SLIP_KEYS}
+        spec = dataclasses.replace(spec, slip=dataclasses.replace(base.slip, **scaled))
     if p.local_solar_time_h is not None:
-        sun = {k: v for k, v in dict(data.get("sun") or {}).items() if k not in ("azimuth_deg", "elevation_deg")}
-        sun["local_solar_time_h"] = float(p.local_solar_time_h)
-        data["sun"] = sun
+        spec = dataclasses.replace(spec, sun=base.sun.at_local_solar_time(float(p.local_solar_time_h)))
     if p.scene_seed is not None:
-        data["seed"] = int(p.scene_seed)
-    return data
+        spec = dataclasses.replace(spec, seed=int(p.scene_seed))
+    return spec
+
+
+def _simulator_spec(sequence_path: str, spec: Any) -> SceneSpec:
+    """The simulator scene spec a campaign varies (a products scene has no slip, sun or seed to draw)."""
+    if not isinstance(spec, SceneSpec):
+        raise SequenceError(f"{sequence_path}: field scene: {spec.name!r} is a products scene; allowed for a "
+                            "campaign: a simulator scene (its slip, sun and seed are what a campaign varies)")
+    return spec
 
 
 def _format_lst(hours: float) -> str:
@@ -392,18 +397,17 @@ def run_one(spec_dict: dict[str, Any], run_index: int) -> dict[str, Any]:
     """One campaign run as plain data: the drawn parameters, the VTT run's figures and (with
     `compare_without_vtt`) the blind run's final error. Pure: depends on its arguments only."""
     from sequencer.dryrun import DryRun
-    from sequencer.evaluation.experiments import build_scene_from, scene_data
     from sequencer.scene_ref import sequence_scene
-    from sequencer.world import scene_world
+    from sequencer.world import scene_spec, scene_world
     from tracker.sim.render import Renderer
+    from tracker.sim.scene import build_world
 
     t0 = time.perf_counter()
     spec = parse_spec(spec_dict, source=f"campaign {spec_dict.get('name', '')}")
     p = draw_parameters(spec, run_index)
     sequence = load_valid(spec.sequence)
     ref = sequence_scene(sequence)  # the scene the sequence's dry-run flies
-    data = varied_scene_data(scene_data(ref.path), p)
-    scene = build_scene_from(data, source=f"{spec.name} run {run_index}")
+    scene = build_world(varied_scene_spec(_simulator_spec(spec.sequence, scene_spec(ref)), p))
     base_target = None
     if p.scene_seed is not None:  # the designated rock of the scene as the sequence names it (built once)
         base_target = np.asarray(scene_world(ref).target.p_site_m, dtype=float)

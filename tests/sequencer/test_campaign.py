@@ -99,14 +99,17 @@ def test_run_parameters_come_from_campaign_seed_and_index_only(tiny: C.CampaignS
 
 
 def test_varied_scene_scales_slip_and_moves_the_sun() -> None:
-    from sequencer.evaluation.experiments import scene_data
+    from tracker.sim.scene import read_scene_spec
 
-    base = scene_data("default")
+    base = read_scene_spec("default")
     p = C.RunParameters(0, 1, 2.0, None, None, 15.5, 42, 0.0)
-    d = C.varied_scene_data(base, p)
-    assert d["slip"]["along"] == pytest.approx(2.0 * base["slip"]["along"])
-    assert d["sun"]["local_solar_time_h"] == 15.5 and d["seed"] == 42
-    assert base["seed"] != 42  # the base mapping is untouched
+    varied = C.varied_scene_spec(base, p)
+    assert varied.slip.along == pytest.approx(2.0 * base.slip.along)
+    assert varied.slip.yaw_drift_deg_per_m == base.slip.yaw_drift_deg_per_m  # the heading drift is the scene's
+    assert varied.sun.local_solar_time_h == 15.5 and varied.seed == 42
+    assert varied.sun.latitude_deg == base.sun.latitude_deg and varied.sun.elevation_deg != base.sun.elevation_deg
+    assert base.seed != 42 and base.sun.local_solar_time_h != 15.5  # the base spec is untouched
+    assert varied.terrain == base.terrain and varied.rocks == base.rocks
 
 
 def test_blind_variant_drives_without_vtt_guidance() -> None:

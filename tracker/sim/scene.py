@@ -84,6 +84,17 @@ class Sun:
                    local_solar_time_h=float(local_solar_time_h), latitude_deg=float(latitude_deg),
                    solar_longitude_deg=float(solar_longitude_deg), optical_depth=float(optical_depth))
 
+    def at_local_solar_time(self, local_solar_time_h: float) -> Sun:
+        """This sun moved to another local true solar time (same latitude, Ls and dust; a sun given by
+        azimuth and elevation is placed at Gusev's latitude and Ls 0), refused below 0.5 deg elevation."""
+        lat = self.latitude_deg if self.latitude_deg is not None else DEFAULT_LATITUDE_DEG
+        ls = self.solar_longitude_deg if self.solar_longitude_deg is not None else 0.0
+        sun = Sun.from_solar_time(float(local_solar_time_h), lat, ls, optical_depth=self.optical_depth)
+        if sun.elevation_deg < 0.5:
+            raise SceneError(f"local solar time {local_solar_time_h} h puts the sun below the horizon at latitude "
+                             f"{lat} deg (elevation {sun.elevation_deg:.1f} deg); allowed: daytime with elevation >= 0.5 deg")
+        return sun
+
     def direction_site(self) -> np.ndarray:
         """Unit vector (3,) from the ground toward the sun, site frame (+Z down)."""
         return direction_from_azimuth_elevation(np.radians(self.azimuth_deg), np.radians(self.elevation_deg))
@@ -197,14 +208,8 @@ class Scene:
         return self.sun.latitude_deg
 
     def with_local_solar_time(self, local_solar_time_h: float) -> Scene:
-        """The same scene with the sun moved to another local true solar time (same latitude and Ls)."""
-        lat = self.sun.latitude_deg if self.sun.latitude_deg is not None else DEFAULT_LATITUDE_DEG
-        ls = self.sun.solar_longitude_deg if self.sun.solar_longitude_deg is not None else 0.0
-        sun = Sun.from_solar_time(float(local_solar_time_h), lat, ls, optical_depth=self.sun.optical_depth)
-        if sun.elevation_deg < 0.5:
-            raise SceneError(f"local solar time {local_solar_time_h} h puts the sun below the horizon at latitude "
-                             f"{lat} deg (elevation {sun.elevation_deg:.1f} deg); allowed: daytime with elevation >= 0.5 deg")
-        return dataclasses.replace(self, sun=sun)
+        """The same scene with the sun moved to another local true solar time (`Sun.at_local_solar_time`)."""
+        return dataclasses.replace(self, sun=self.sun.at_local_solar_time(local_solar_time_h))
 
     def settle(self, x_m: float, y_m: float, yaw_rad: float) -> Pose:
         """`T_site_rover` of the rover standing on this terrain at site (x, y) with heading yaw."""
