@@ -114,7 +114,7 @@ class NavcamMast:
     @staticmethod
     def for_rover(instrument_host_id: str) -> NavcamMast:
         """The flight geometry of a real product's rover by its INSTRUMENT_HOST_ID: MER1 Opportunity,
-        MER2 Spirit (also the fallback for a label that does not say, as before MER1 was measured)."""
+        MER2 Spirit (also the geometry for a label that does not name its rover)."""
         return NavcamMast.opportunity() if instrument_host_id.strip().upper() == "MER1" else NavcamMast.spirit()
 
     # ----- head geometry ----------------------------------------------------------------------

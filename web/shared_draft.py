@@ -223,8 +223,8 @@ class SharedDraft:
     @staticmethod
     def from_dict(d: Mapping[str, Any]) -> SharedDraft:
         draft = SequenceDraft.from_dict(d)
-        # An open form in an autosave from before per-tab forms was never committed: it is not put in
-        # the list unasked, and `orphan_form` lets the caller say what it held.
+        # An open form found in an autosave was never committed (forms belong to tabs and are not
+        # saved): it is not put in the list unasked, and `orphan_form` lets the caller say what it held.
         orphan = draft.pending.copy() if draft.pending is not None else None
         shared = SharedDraft(draft)
         shared.orphan_form = orphan

@@ -150,7 +150,7 @@ class AppState:
                     orphan = shared.orphan_form
                     if orphan is not None:
                         problems.append(f"the command form left open last time ({orphan.mnemonic} "
-                                        f"{orphan.args}) is not restored: forms belong to each tab now")
+                                        f"{orphan.args}) is not restored: forms belong to each tab and are not saved")
                     self.plan_sequences = [str(s) for s in doc.get("plan_sequences", [])]
                 except (WorkspaceError, AttributeError, TypeError, ValueError) as err:
                     problems.append(f"draft not restored from {DRAFT_FILE}: {err}")

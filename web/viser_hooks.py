@@ -3,8 +3,8 @@ access checks wrap, the upload-transfer messages and buffers that the upload gua
 component's uuid, and a client's live connection.
 
 viser has no public API for these. pyproject.toml bounds viser to the series they were written for
-(1.1), and tests/web/test_viser_hooks.py is the canary: it fails on a viser where one of them no longer
-takes. Each function returns None (or raises `ViserHookError` where the caller must not go on without it)
+(1.1), and tests/web/test_viser_hooks.py is the canary: it fails on a viser where one of them does not
+take. Each function returns None (or raises `ViserHookError` where the caller must not go on without it)
 rather than guessing.
 """
 

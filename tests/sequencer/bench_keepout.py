@@ -3,7 +3,7 @@ MAX_ZONE_VERTICES vertices each, shaped as a C around the path so that no boundi
 skipped and no violation ends the search early (and as a zigzag hugging the whole path just beyond
 the footprint, which no screen can drop), against the issue-29 probe's 20 straight drives of
 50 m (1 km: five times Opportunity's longest sol). Prints the FR-KEEPOUT time (median of 7 runs) and,
-for scale, the probe's own 5000-vertex polygon, which validation now refuses by name.
+for scale, the probe's own 5000-vertex polygon, which validation refuses by name.
 
     python tests/sequencer/bench_keepout.py
 """
@@ -60,7 +60,7 @@ def main() -> int:
              [c_shape(MAX_ZONE_VERTICES, 0.1 * k) for k in range(MAX_ZONES)]),
             (f"{MAX_ZONES} zones x {MAX_ZONE_VERTICES} vertices hugging the path",
              [hugging(MAX_ZONE_VERTICES - 2, k) for k in range(MAX_ZONES)]),
-            ("1 zone x 5000 vertices (the probe's, now refused)", [c_shape(5000, 0.0)])):
+            ("1 zone x 5000 vertices (the probe's, refused)", [c_shape(5000, 0.0)])):
         tl = plan_timeline("long", [seq], dictionary, keep_out=zones)
         times = []
         for _ in range(7):

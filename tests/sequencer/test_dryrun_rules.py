@@ -127,6 +127,6 @@ def test_pancam_acquisition_renders_the_target_through_the_pancam(tmp_path: Path
 
 
 def test_dry_run_of_a_folder_says_what_it_is(tmp_path: Path, capsys) -> None:
-    # (a sol plan now exports as one uplink product: tests/sequencer/test_uplink.py)
+    # (a sol plan exports as one uplink product: tests/sequencer/test_uplink.py)
     assert main(["dry-run", str(tmp_path), "--no-progress"]) == 2
     assert "is a folder" in capsys.readouterr().err

@@ -276,7 +276,7 @@ def test_visodom_advice_is_quiet_on_flat_ground_or_with_visodom(fake_scene_modul
 def test_a_scene_file_that_cannot_be_built_is_an_error_not_a_skipped_check(valid_doc: Doc, dictionary: Dictionary,
                                                                           tmp_path: Path,
                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    """A broken scene used to turn the scene checks off in silence; now it is reported on `scene`."""
+    """A broken scene does not turn the scene checks off in silence: it is reported on `scene`."""
     (tmp_path / "broken.yaml").write_text("name: broken\nterrain: 5\n", encoding="utf-8")
     monkeypatch.chdir(tmp_path)  # the sequence (case.yaml) and its scene in one folder
     doc = _blind_goto(valid_doc, str(tmp_path / "broken.yaml"))

@@ -128,4 +128,4 @@ def test_board_fits_beside_the_docked_panel(url: str, tmp_path: Path, width: int
             gray = cv2.imread(str(shot), cv2.IMREAD_GRAYSCALE).astype(float)
             problems = _problems(gray, canvas, panel, expected)
     assert not problems, f"{width}x{height}: " + "; ".join(problems) + f" (screenshot {shot})"
-    assert panel[0] >= canvas[2] - 1.0, f"the docked panel {panel} no longer insets the canvas {canvas} ({shot})"
+    assert panel[0] >= canvas[2] - 1.0, f"the docked panel {panel} does not inset the canvas {canvas} ({shot})"

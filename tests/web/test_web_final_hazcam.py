@@ -4,48 +4,18 @@ instrument target (range, 3 sigma, rover frame, IDD), as a pick on a Navcam imag
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator
-from pathlib import Path
-
 import numpy as np
-import pytest
 import viser
 
 from tests.sequencer.test_end_of_approach import SHORT_APPROACH
-from web.dryrun_panel import DryRunPanel, populate_dryrun_panel
 from web.final_hazcam import THUMBNAIL_PX
 from web.pick_panel import PickPanel
-from web.scene_view import SceneView
-from web.sequence_panel import SequencePanel, populate_sequence_panel
-from web.state import AppState
-from web.workspace import Workspace
-
-
-@pytest.fixture()
-def panels(server: viser.ViserServer, tmp_path: Path) -> Iterator[tuple[AppState, SequencePanel, DryRunPanel]]:
-    server.gui.reset()
-    state = AppState(Workspace(tmp_path / "ws"))
-    seq = populate_sequence_panel(server, state)
-    dry = populate_dryrun_panel(server, state, SceneView(server, state))
-    yield state, seq, dry
-    if dry._thread is not None:
-        dry._thread.join(timeout=60)
-    dry.stop_animation()
-
-
-def _run(state: AppState, dry: DryRunPanel) -> None:
-    assert dry.start("sequence")
-    deadline = time.monotonic() + 300.0
-    while state.dryrun.status == "running" and time.monotonic() < deadline:
-        time.sleep(0.5)
-    assert state.dryrun.status == "done", state.dryrun.error
 
 
 def test_a_run_without_an_approach_says_there_is_no_pair(panels) -> None:  # type: ignore[no-untyped-def]
     state, seq, dry = panels
     seq.upload("no_approach.yaml", SHORT_APPROACH.split("  - cmd: MOB_GOTO_VTT")[0].encode())
-    _run(state, dry)
+    panels.run()
     assert dry.h["hazcam_open"].disabled
     assert "no approach ended" in dry.h["hazcam_info"].content
     assert not dry.open_final_hazcam()
@@ -55,7 +25,7 @@ def test_the_pair_is_shown_opened_on_the_board_and_a_pick_on_it_is_the_instrumen
         server: viser.ViserServer, panels) -> None:  # type: ignore[no-untyped-def]
     state, seq, dry = panels
     seq.upload("short_approach.yaml", SHORT_APPROACH.encode())
-    _run(state, dry)
+    panels.run()
     assert not dry.h["hazcam_open"].disabled
     shown = np.asarray(dry.h["hazcam_left"].image)
     assert shown.shape == (THUMBNAIL_PX, THUMBNAIL_PX, 3) and shown.std() > 5.0  # a picture, not the blank

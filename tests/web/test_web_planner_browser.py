@@ -31,7 +31,7 @@ from tests.web.browser_harness import (
 pytestmark = pytest.mark.browser
 sync_api = require_chromium()
 
-VIEWPORT = {"width": 1440, "height": 900}  # taller than the harness's: the Sequence tab holds more now
+VIEWPORT = {"width": 1440, "height": 900}  # taller than the harness's: the Sequence tab's planner folders need it
 APPROACH = REPO / "sequences" / "sol1100_approach.yaml"
 
 

@@ -3,31 +3,14 @@ workspace with the upload limit, and a two-sequence sol plan run by the dry-run 
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
 import viser
 
 from web.builder import BuilderMode
-from web.dryrun_panel import DryRunPanel, populate_dryrun_panel
-from web.scene_view import SceneView
-from web.sequence_panel import SequencePanel, populate_sequence_panel
+from web.sequence_panel import SequencePanel
 from web.state import AppState
 from web.workspace import SEQUENCE_UPLOAD_LIMIT_BYTES, Workspace
-
-
-@pytest.fixture()
-def panels(server: viser.ViserServer, tmp_path: Path) -> Iterator[tuple[AppState, SequencePanel, DryRunPanel]]:
-    server.gui.reset()
-    state = AppState(Workspace(tmp_path / "ws"))
-    seq = populate_sequence_panel(server, state)
-    dry = populate_dryrun_panel(server, state, SceneView(server, state))
-    yield state, seq, dry
-    if dry._thread is not None:
-        dry._thread.join(timeout=60)
-    dry.stop_animation()
 
 
 def _messages(panel: SequencePanel) -> list[str]:
@@ -105,11 +88,7 @@ def test_sol_plan_of_two_saved_sequences_runs_in_the_background(panels) -> None:
         seq.h.name.value = name
         assert seq.save() == f"sequences/{name}.yaml"
     state.plan_sequences = ["sequences/first.yaml", "sequences/second.yaml"]
-    assert dry.start("plan")
-    deadline = time.monotonic() + 240.0
-    while state.dryrun.status == "running" and time.monotonic() < deadline:
-        time.sleep(0.5)
-    assert state.dryrun.status == "done", state.dryrun.error
+    panels.run("plan")
     summary = state.dryrun.summary
     assert summary is not None and summary["plan"] and [s["name"] for s in summary["sequences"]] == ["first", "second"]
     assert summary["vtt_updates"] >= 1
@@ -129,11 +108,7 @@ def test_a_fault_run_shows_lost_and_failure_events_and_red_tiles(panels) -> None
     src = Path(__file__).resolve().parents[2] / "sequences" / "sol1100_shadow_fault.yaml"
     seq.upload(src.name, src.read_bytes())
     assert state.draft.name == "sol1100_shadow_fault" and state.draft.scene == "shadow_fault"
-    assert dry.start("sequence")
-    deadline = time.monotonic() + 240.0
-    while state.dryrun.status == "running" and time.monotonic() < deadline:
-        time.sleep(0.5)
-    assert state.dryrun.status == "done", state.dryrun.error
+    panels.run()
     summary = state.dryrun.summary
     assert summary is not None and str(summary["status"]).startswith("FAILURE") and summary["lost"] >= 1
     events = dry.h["events"].content
