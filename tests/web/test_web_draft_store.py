@@ -189,13 +189,7 @@ state.drafts.changed()
 with state.lock:
     state.drafts.history.undo(state.shared.revision, "tab 1")  # the rename taken back: a redo to restore
 state.drafts.changed()
-deadline = time.monotonic() + 20.0
-while state.drafts.autosave.dirty or state.drafts.autosave.writes == 0:
-    if time.monotonic() > deadline:
-        sys.exit(3)
-    time.sleep(0.05)
-time.sleep(0.2)  # the last write has returned (writes counts it after os.replace)
-os.kill(os.getpid(), signal.SIGKILL)  # no clean shutdown, no flush
+os.kill(os.getpid(), signal.SIGKILL)  # the moment the last commit returned: no clean shutdown, no flush
 """
 
 

@@ -1,12 +1,10 @@
 """What a kill -9 of the server may lose (web/draft_store.py): no committed edit. Each is on disk, with
 its undo history, before any tab is told to redraw; edits several tabs commit at once share a write.
+tests/web/test_web_draft_store.py kills a process the moment its last commit returned;
 tests/web/test_web_restart_browser.py kills the real `vtt serve` in Chromium."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -82,34 +80,6 @@ def test_tabs_committing_while_a_write_runs_share_the_next_write_and_lose_nothin
     assert sorted(_on_disk(ws)) == ["SEQ_WAIT", "SEQ_WAIT", "VTT_CLEAR", "VTT_UPDATE"]
     assert ws.draft_writes < 4  # one write per commit would be 4: the three waiting share one
     assert len(ws.read_json(UNDO_FILE)["past"]) == 5
-
-
-KILLED_AT_ONCE = r"""
-import os, signal, sys
-from web.builder import DraftCommand
-from web.state import AppState
-from web.workspace import Workspace
-
-state = AppState(Workspace(sys.argv[1]))
-state.restore()
-for mnemonic in ("VTT_UPDATE", "SEQ_WAIT"):
-    with state.lock:
-        state.shared.add(DraftCommand(mnemonic, {}), "tab 1", state.shared.generation)
-    state.drafts.changed()
-os.kill(os.getpid(), signal.SIGKILL)  # the moment the last commit returned: no autosave delay waited for
-"""
-
-
-def test_a_kill_9_the_moment_a_commit_returns_loses_nothing(tmp_path: Path) -> None:
-    ws_dir = tmp_path / "ws"
-    out = subprocess.run([sys.executable, "-c", KILLED_AT_ONCE, str(ws_dir)], cwd=REPO, capture_output=True,
-                         text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(REPO)})
-    assert out.returncode == -9, out.stderr
-    state = AppState(Workspace(ws_dir))
-    assert state.restore() == []
-    assert [c.mnemonic for c in state.draft.commands] == ["VTT_UPDATE", "SEQ_WAIT"]
-    state.drafts.history.undo(state.shared.revision, "tab 2")
-    assert [c.mnemonic for c in state.draft.commands] == ["VTT_UPDATE"]
 
 
 def test_a_failed_write_is_announced_and_the_next_commit_writes_both(tmp_path: Path) -> None:
