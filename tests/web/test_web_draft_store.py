@@ -157,8 +157,8 @@ def test_the_lock_is_free_while_the_autosave_writes(tmp_path: Path) -> None:
     ws = CountingWorkspace(tmp_path / "ws")
     state = AppState(ws)
     ws.hold = threading.Event()
-    _add(state, "SEQ_WAIT", duration_s=1.0)
-    writer = threading.Thread(target=state.drafts.autosave.flush)
+    _record(state, "SEQ_WAIT", duration_s=1.0)
+    writer = threading.Thread(target=state.drafts.autosave.flush)  # as a commit's write, on its own thread
     writer.start()
     try:
         assert ws.writing.wait(10.0)  # the write has begun and is held
@@ -172,7 +172,7 @@ def test_the_lock_is_free_while_the_autosave_writes(tmp_path: Path) -> None:
 
 
 KILLED = r"""
-import os, signal, sys, time
+import os, signal, sys
 from web.builder import DraftCommand
 from web.state import AppState
 from web.workspace import Workspace
@@ -246,7 +246,7 @@ def test_the_undo_history_kept_on_disk_is_bounded(tmp_path: Path) -> None:
     ws = Workspace(tmp_path / "ws")
     state = AppState(ws)
     for _ in range(state.drafts.history.limit + 30):
-        _add(state, "VTT_UPDATE")
+        _record(state, "VTT_UPDATE")
     state.save_draft()
     assert len(ws.read_json(UNDO_FILE)["past"]) == state.drafts.history.limit
 
