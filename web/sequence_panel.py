@@ -121,7 +121,7 @@ class SequencePanel:
 
     # ----- refresh -----------------------------------------------------------------------------
     def shared_changed(self, client: Any = None) -> None:
-        """After a change to the shared draft: it autosaves soon, and every tab redraws (this one too)."""
+        """After a change to the shared draft: it is written to disk, then every tab redraws (this one too)."""
         self.state.drafts.changed(client)
 
     def _draft_changed(self, _: DraftChanged) -> None:
