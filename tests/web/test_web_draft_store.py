@@ -1,5 +1,6 @@
-"""The draft store (web/draft_store.py): one analysis per edit however many tabs show it, a debounced
-autosave written off the lock, undo history back after a kill -9, and the name committed on Enter."""
+"""The draft store (web/draft_store.py): one analysis per edit however many tabs show it, the autosave
+written off the lock (debounced for changes no tab was told of), undo history back after a kill -9, and
+the name committed on Enter. tests/web/test_web_restart_store.py holds what a kill -9 may lose."""
 
 from __future__ import annotations
 
@@ -44,9 +45,14 @@ class CountingWorkspace(Workspace):
         return super().write_json(rel, data)
 
 
-def _add(state: AppState, mnemonic: str, **args: float) -> None:
+def _record(state: AppState, mnemonic: str, **args: float) -> None:
+    """A step added without `DraftStore.changed` (no tab told): only the debounced writer saves it."""
     with state.lock:
         state.shared.add(DraftCommand(mnemonic, dict(args)), "tab 1", state.shared.generation)
+
+
+def _add(state: AppState, mnemonic: str, **args: float) -> None:
+    _record(state, mnemonic, **args)
     state.drafts.changed()
 
 
@@ -117,13 +123,13 @@ def test_tabs_asking_at_once_wait_for_one_analysis(monkeypatch: pytest.MonkeyPat
     assert analyser.analyse(dict(doc, sol=2), "sequences/t.yaml") is not results[0] and len(calls) == 2
 
 
-def test_many_quick_edits_are_written_once_after_the_debounce_and_the_file_is_complete(tmp_path: Path) -> None:
+def test_many_quick_changes_no_tab_was_told_of_are_written_once_after_the_debounce(tmp_path: Path) -> None:
     ws = CountingWorkspace(tmp_path / "ws")
     state = AppState(ws)
     state.drafts.autosave.debounce_s = 0.3
     state.drafts.autosave.max_delay_s = 30.0
     for k in range(40):
-        _add(state, "SEQ_WAIT", duration_s=float(k + 1))
+        _record(state, "SEQ_WAIT", duration_s=float(k + 1))
     assert ws.draft_writes == 0  # nothing written while the edits keep coming
     assert _wait(lambda: ws.draft_writes >= 1)
     time.sleep(1.0)  # three debounce periods more: no second write of the same state
@@ -140,8 +146,8 @@ def test_a_steady_stream_of_edits_is_still_written_within_the_longest_delay(tmp_
     state.drafts.autosave.debounce_s = 0.2
     state.drafts.autosave.max_delay_s = 0.5
     deadline = time.monotonic() + 1.6
-    while time.monotonic() < deadline:  # an edit every 50 ms: never a 200 ms pause
-        _add(state, "VTT_UPDATE")
+    while time.monotonic() < deadline:  # a change every 50 ms: never a 200 ms pause
+        _record(state, "VTT_UPDATE")
         time.sleep(0.05)
     assert ws.draft_writes >= 2
 
@@ -151,8 +157,8 @@ def test_the_lock_is_free_while_the_autosave_writes(tmp_path: Path) -> None:
     ws = CountingWorkspace(tmp_path / "ws")
     state = AppState(ws)
     ws.hold = threading.Event()
-    _add(state, "SEQ_WAIT", duration_s=1.0)
-    writer = threading.Thread(target=state.drafts.autosave.flush)
+    _record(state, "SEQ_WAIT", duration_s=1.0)
+    writer = threading.Thread(target=state.drafts.autosave.flush)  # as a commit's write, on its own thread
     writer.start()
     try:
         assert ws.writing.wait(10.0)  # the write has begun and is held
@@ -166,7 +172,7 @@ def test_the_lock_is_free_while_the_autosave_writes(tmp_path: Path) -> None:
 
 
 KILLED = r"""
-import os, signal, sys, time
+import os, signal, sys
 from web.builder import DraftCommand
 from web.state import AppState
 from web.workspace import Workspace
@@ -183,13 +189,7 @@ state.drafts.changed()
 with state.lock:
     state.drafts.history.undo(state.shared.revision, "tab 1")  # the rename taken back: a redo to restore
 state.drafts.changed()
-deadline = time.monotonic() + 20.0
-while state.drafts.autosave.dirty or state.drafts.autosave.writes == 0:
-    if time.monotonic() > deadline:
-        sys.exit(3)
-    time.sleep(0.05)
-time.sleep(0.2)  # the last write has returned (writes counts it after os.replace)
-os.kill(os.getpid(), signal.SIGKILL)  # no clean shutdown, no flush
+os.kill(os.getpid(), signal.SIGKILL)  # the moment the last commit returned: no clean shutdown, no flush
 """
 
 
@@ -246,7 +246,7 @@ def test_the_undo_history_kept_on_disk_is_bounded(tmp_path: Path) -> None:
     ws = Workspace(tmp_path / "ws")
     state = AppState(ws)
     for _ in range(state.drafts.history.limit + 30):
-        _add(state, "VTT_UPDATE")
+        _record(state, "VTT_UPDATE")
     state.save_draft()
     assert len(ws.read_json(UNDO_FILE)["past"]) == state.drafts.history.limit
 
