@@ -319,26 +319,64 @@ def icer_like(image: np.ndarray, bits_per_pixel: float, *, levels: int = 4, max_
     block = 2 ** levels
     padded = np.pad(img.astype(np.float64), ((0, -h % block), (0, -w % block)), mode="edge")
     ll, details = _bands(padded, levels)
+    coder = _DeadZoneCoder(ll, details)
     budget = float(bits_per_pixel) * img.size
-
-    def coded(step: float) -> tuple[float, np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
-        qll = np.rint(ll / step)
-        qd = [tuple(np.sign(b) * np.floor(np.abs(b) / step) for b in bands) for bands in details]
-        bits = _entropy_bits(qll) + sum(_entropy_bits(b) for bands in qd for b in bands)
-        return bits, qll, qd  # type: ignore[return-value]
-
     lo, hi = 0.05, 4096.0
     for _ in range(18):  # to 2 % of the step
         mid = float(np.sqrt(lo * hi))
-        if coded(mid)[0] > budget:
+        if coder.bits(mid) > budget:
             lo = mid
         else:
             hi = mid
-    _, qll, qd = coded(hi)
+    qll, qd = coder.quantised(hi)
     # reconstruct at the middle of each dead-zone bin (the usual decoder choice)
-    rec_d = [tuple(np.where(b == 0, 0.0, np.sign(b) * (np.abs(b) + 0.5) * hi) for b in bands) for bands in qd]
-    out = _unbands(qll * hi, rec_d)[:h, :w]  # type: ignore[arg-type]
+    rec = np.where(qd == 0, 0.0, np.sign(qd) * (np.abs(qd) + 0.5) * hi)
+    out = _unbands(qll * hi, coder.split(rec))[:h, :w]
     return np.clip(np.rint(out), 0, max_dn).astype(np.uint16)
+
+
+class _DeadZoneCoder:
+    """The wavelet bands of one image under a quantiser step: the low band rounded, the detail bands
+    through a dead zone (sign * floor(|c| / step)), and their coded size, the sum of each band's
+    zeroth-order entropy.
+
+    The bisection asks for the size at 18 steps. The quantiser is monotone, so over each band's
+    coefficients sorted once, a step's symbols come out in ascending order: its histogram is the
+    lengths of their runs, in the order a histogram of the band lists its used symbols."""
+
+    def __init__(self, ll: np.ndarray, details: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        self.ll = ll
+        bands = [b for trio in details for b in trio]
+        self.shapes = [b.shape for b in bands]
+        self.sizes = np.array([b.size for b in bands], dtype=np.int64)
+        flat = np.concatenate([b.ravel() for b in bands])
+        self.sign, self.mag = np.sign(flat), np.abs(flat)
+        ordered = np.concatenate([np.sort(b, axis=None) for b in bands])
+        self.sorted_sign, self.sorted_mag = np.sign(ordered), np.abs(ordered)
+        self.band_first = np.concatenate([[0], np.cumsum(self.sizes)[:-1]])
+
+    def quantised(self, step: float) -> tuple[np.ndarray, np.ndarray]:
+        """(low band's symbols, the detail bands' symbols as one flat array), floats holding integers."""
+        return np.rint(self.ll / step), self.sign * np.floor(self.mag / step)
+
+    def bits(self, step: float) -> float:
+        """The coded size (bits) at a quantiser step: the same sums, band by band, as `_entropy_bits`."""
+        q = self.sorted_sign * np.floor(self.sorted_mag / step)
+        new_run = np.empty(len(q), dtype=bool)
+        np.not_equal(q[1:], q[:-1], out=new_run[1:])
+        new_run[self.band_first] = True
+        starts = np.flatnonzero(new_run)
+        used = np.diff(starts, append=len(q))  # each used symbol's count, band by band
+        cut = np.append(np.searchsorted(starts, self.band_first), len(starts))
+        terms = used * np.log2(used / np.repeat(self.sizes, np.diff(cut)))
+        return _entropy_bits(np.rint(self.ll / step)) + sum(float(-terms[a:b].sum())
+                                                             for a, b in zip(cut[:-1], cut[1:], strict=True))
+
+    def split(self, flat: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """A flat array over the detail bands back into (lh, hl, hh) per level."""
+        parts = np.split(flat, np.cumsum(self.sizes)[:-1])
+        bands = [p.reshape(shape) for p, shape in zip(parts, self.shapes, strict=True)]
+        return [(bands[i], bands[i + 1], bands[i + 2]) for i in range(0, len(bands), 3)]
 
 
 def jpeg_like(image: np.ndarray, quality: int) -> np.ndarray:

@@ -821,14 +821,11 @@ def benchmark_render(scene_name: str = "default", *, repeats: int = 5, full_repe
     if renderer is None:
         renderer = Renderer(scene)
     t2 = time.perf_counter()
-    T = scene.rover_start
-    az, el = look_at_target(scene, T, renderer.mast)
-    subframe = _bench_subframe(renderer, T, (az, el))
+    shot = BenchShot.of(renderer)
     renderer._rays_head(0)
     renderer._rays_head(1)
     t3 = time.perf_counter()
-    out = _timed_pairs(_BenchShot(renderer=renderer, T=T, az_rad=az, el_rad=el, subframe=subframe),
-                       repeats, full_repeats)
+    out = _timed_pairs(shot, repeats, full_repeats)
     out.update({
         "scene_load_ms": 1e3 * (t1 - t0),
         "renderer_setup_ms": 1e3 * (t2 - t1),
@@ -839,7 +836,8 @@ def benchmark_render(scene_name: str = "default", *, repeats: int = 5, full_repe
     if downlink_rig is not None:
         rig = downlink_rig(renderer)
         out["render_downlinked_subframe_pair_ms"] = _median_ms(
-            lambda i: rig.render_pair(T, az, el, subframe=subframe, image_index=i, downlink=True), repeats)
+            lambda i: rig.render_pair(shot.T, shot.az_rad, shot.el_rad, subframe=shot.subframe, image_index=i,
+                                      downlink=True), repeats)
         out["render_downlinked_subframe_vs_embree"] = (out["render_downlinked_subframe_pair_ms"]
                                                        / out["embree_subframe_pair_ms"])
     out["render_subframe_vs_embree"] = out["render_subframe_pair_ms"] / out["embree_subframe_pair_ms"]
@@ -848,8 +846,9 @@ def benchmark_render(scene_name: str = "default", *, repeats: int = 5, full_repe
 
 
 @dataclass(frozen=True)
-class _BenchShot:
-    """The benchmark's one view: the renderer, the rover's pose, the PMA angles (rad) and the stereo subframe."""
+class BenchShot:
+    """The benchmark's one view: the renderer, the rover's pose (its scene's start), the PMA angles (rad)
+    that centre the target, and the paper's 161 x 161 VTT stereo subframe on the target's true projections."""
 
     renderer: Renderer
     T: Pose
@@ -857,29 +856,45 @@ class _BenchShot:
     el_rad: float
     subframe: Subframe
 
+    @staticmethod
+    def of(renderer: Renderer) -> BenchShot:
+        T = renderer.scene.rover_start
+        az, el = look_at_target(renderer.scene, T, renderer.mast)
+        left_cam, right_cam = renderer.mast.cameras(az, el)
+        p_rover = T.inverse().apply(renderer.scene.target.p_site_m)
+        subframe = (left_cam.project_one(p_rover)[:2], right_cam.project_one(p_rover)[:2], 161)
+        return BenchShot(renderer=renderer, T=T, az_rad=az, el_rad=el, subframe=subframe)
 
-def _bench_subframe(renderer: Renderer, T: Pose, az_el_rad: tuple[float, float]) -> Subframe:
-    """The paper's 161 x 161 VTT stereo subframe, centred on the target's true projections."""
-    left_cam, right_cam = renderer.mast.cameras(*az_el_rad)
-    p_rover = T.inverse().apply(renderer.scene.target.p_site_m)
-    lxy = left_cam.project_one(p_rover)[:2]
-    rxy = right_cam.project_one(p_rover)[:2]
-    return (lxy, rxy, 161)
+    def site_rays(self, *, full: bool) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each eye's rays (origins, unit directions), site frame, of the subframe pair or the full frames:
+        made before a clock starts, so that the floor is the Embree call alone."""
+        renderer, T = self.renderer, self.T
+        R_site_head = T.rotation @ renderer.mast.head_rotation(self.az_rad, self.el_rad)
+        centres = renderer.mast.camera_centres(self.az_rad, self.el_rad)
+        rays = []
+        for eye, (x0, y0, w, h) in enumerate(renderer._windows(None if full else self.subframe)):
+            d_site = _rotate(renderer._rays_window(eye, x0, y0, w, h).astype(np.float64), R_site_head)
+            rays.append((np.broadcast_to(T.apply(centres[eye]), d_site.shape), d_site))
+        return rays
+
+    def bare_first_hits(self, rays: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Embree first hits of the rays alone: the floor the render is timed against."""
+        for origins, dirs in rays:
+            self.renderer._world.first_hits(origins, dirs)
 
 
-def _timed_pairs(shot: _BenchShot, repeats: int, full_repeats: int) -> dict[str, float]:
+def _timed_pairs(shot: BenchShot, repeats: int, full_repeats: int) -> dict[str, float]:
     """Median times (ms) of the rendered subframe and full-frame pairs and of bare Embree on their rays."""
     renderer, T, az, el, subframe = shot.renderer, shot.T, shot.az_rad, shot.el_rad, shot.subframe
-    windows = renderer._windows(subframe)
     renderer.render_pair(T, az, el, subframe=subframe)  # warm-up
-    sub_rays, full_rays = _site_rays(shot, windows), _site_rays(shot, renderer._windows(None))
+    sub_rays, full_rays = shot.site_rays(full=False), shot.site_rays(full=True)
     return {
         "render_subframe_pair_ms": _median_ms(
             lambda i: renderer.render_pair(T, az, el, subframe=subframe, image_index=i), repeats),
-        "embree_subframe_pair_ms": _median_ms(lambda i: _bare_first_hits(renderer, sub_rays), repeats),
+        "embree_subframe_pair_ms": _median_ms(lambda i: shot.bare_first_hits(sub_rays), repeats),
         "render_full_frame_pair_ms": _median_ms(lambda i: renderer.render_pair(T, az, el, image_index=i),
                                                 full_repeats),
-        "embree_full_frame_pair_ms": _median_ms(lambda i: _bare_first_hits(renderer, full_rays), full_repeats),
+        "embree_full_frame_pair_ms": _median_ms(lambda i: shot.bare_first_hits(full_rays), full_repeats),
     }
 
 
@@ -891,21 +906,3 @@ def _median_ms(fn: Callable[[int], object], n: int) -> float:
         fn(i)
         times.append(time.perf_counter() - s)
     return 1e3 * statistics.median(times)
-
-
-def _site_rays(shot: _BenchShot, wins: list[tuple[int, int, int, int]]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Each eye's rays in the site frame, made before the clock starts: the floor is the Embree call."""
-    renderer, T = shot.renderer, shot.T
-    R_site_head = T.rotation @ renderer.mast.head_rotation(shot.az_rad, shot.el_rad)
-    centres = renderer.mast.camera_centres(shot.az_rad, shot.el_rad)
-    rays = []
-    for eye, (x0, y0, w, h) in enumerate(wins):
-        d_site = _rotate(renderer._rays_window(eye, x0, y0, w, h).astype(np.float64), R_site_head)
-        rays.append((np.broadcast_to(T.apply(centres[eye]), d_site.shape), d_site))
-    return rays
-
-
-def _bare_first_hits(renderer: Renderer, rays: list[tuple[np.ndarray, np.ndarray]]) -> None:
-    """Embree first hits of the rays alone: the floor the render is timed against."""
-    for origins, dirs in rays:
-        renderer._world.first_hits(origins, dirs)
