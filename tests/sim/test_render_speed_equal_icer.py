@@ -32,7 +32,7 @@ def plain_icer(image: np.ndarray, bits_per_pixel: float, levels: int = 4, max_dn
 def _images() -> list[np.ndarray]:
     rng = np.random.default_rng(26)
     out = []
-    for k in range(12):
+    for _ in range(12):
         h, w = (int(v) for v in rng.integers(16, 260, size=2))
         smooth = np.cumsum(np.cumsum(rng.normal(0.0, 3.0, size=(h, w)), axis=0), axis=1)
         noisy = 2000.0 + smooth * rng.uniform(0.1, 2.0) + rng.normal(0.0, rng.uniform(1.0, 400.0), size=(h, w))

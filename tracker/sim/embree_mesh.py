@@ -52,6 +52,9 @@ class EmbreeMesh:
             indices=self.faces.astype(np.int32))
 
     def _scaled(self, origins: np.ndarray) -> np.ndarray:
+        if origins.ndim == 2 and origins.strides[0] == 0:  # one origin for every ray (a camera centre)
+            one = ((origins[:1] - self._origin) * self._scale).astype(np.float32)
+            return np.ascontiguousarray(np.broadcast_to(one, origins.shape))
         return np.ascontiguousarray((origins - self._origin) * self._scale, dtype=np.float32)
 
     def first_hits(self, origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -59,7 +62,9 @@ class EmbreeMesh:
         res = self._scene.run(self._scaled(origins), np.ascontiguousarray(dirs, dtype=np.float32), output=1)
         tri = np.asarray(res["primID"], dtype=np.int64)
         t = np.where(tri >= 0, res["tfar"].astype(np.float64) / self._scale, np.inf)
-        uv = np.stack([res["u"], res["v"]], axis=1).astype(np.float64)
+        uv = np.empty((len(tri), 2))
+        uv[:, 0] = res["u"]
+        uv[:, 1] = res["v"]
         return tri, t, uv
 
     def occluded(self, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -75,9 +80,20 @@ class EmbreeMesh:
         cn = self.corner_normals[tri]
         u = uv[:, :1]
         v = uv[:, 1:]
-        n = ((1.0 - u - v) * cn[:, 0] + u * cn[:, 1] + v * cn[:, 2]).astype(np.float64)
-        nn = np.linalg.norm(n, axis=1, keepdims=True)
-        return np.where(nn > 1e-9, n / np.maximum(nn, 1e-300), self.face_normals[tri])
+        n = (1.0 - u - v) * cn[:, 0] + u * cn[:, 1] + v * cn[:, 2]
+        nn = row_norms(n)
+        out = n / np.maximum(nn, 1e-300)
+        flat = np.flatnonzero(~(nn[:, 0] > 1e-9))  # where the corner normals cancel, the face's own
+        if len(flat):
+            out[flat] = self.face_normals[tri[flat]]
+        return out
+
+
+def row_norms(v: np.ndarray) -> np.ndarray:
+    """(n, 1) Euclidean norms of the rows of v (n, 3): `np.linalg.norm(v, axis=1, keepdims=True)`, the same
+    sums in the same order, without its general-purpose set-up."""
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    return np.sqrt(x * x + y * y + z * z)[:, None]
 
 
 class RoverBodyMeshes:

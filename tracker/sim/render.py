@@ -25,7 +25,7 @@ from tracker.errors import TrackingError
 from tracker.frames import Pose
 from tracker.mast import NavcamMast
 from tracker.sim.camera_rays import CameraRayCache
-from tracker.sim.embree_mesh import EmbreeMesh, PosedRoverBody, RoverBodyMeshes, require_embree
+from tracker.sim.embree_mesh import EmbreeMesh, PosedRoverBody, RoverBodyMeshes, require_embree, row_norms
 from tracker.sim.scene import (
     OBJECT_FIRST_ROCK,
     OBJECT_ROVER,
@@ -635,7 +635,7 @@ class Renderer:
             lit[f_idx[blocked]] = False
             still = f_idx[~blocked]
             if len(still):
-                by_rover = still[self._rover_blocks_sun(T, p[still] + _SHADOW_EPS_M * n_geo[still], rover)]
+                by_rover = still[self._rover_blocks_sun(T, origins[~blocked], rover)]
                 lit[by_rover] = False
                 rover_shade[by_rover] = True
         return lit, rover_shade
@@ -742,7 +742,7 @@ def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
     n = n_up_site / -nz
     n[:, 0] -= slope_xy[:, 0]
     n[:, 1] -= slope_xy[:, 1]
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
+    return n / row_norms(n)
 
 
 def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:

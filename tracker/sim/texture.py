@@ -130,12 +130,16 @@ def _remap_points(image: np.ndarray, x_px: np.ndarray, y_px: np.ndarray) -> np.n
     channels = image.shape[2:]
     if n == 0:
         return np.zeros((0, *channels), dtype=np.float32)
-    m = -(-n // _REMAP_WIDTH) * _REMAP_WIDTH
-    mx = np.zeros(m, dtype=np.float32)
-    my = np.zeros(m, dtype=np.float32)
+    # rows of at most _REMAP_WIDTH (remap's maps must stay under 32767 on a side), padded by under a row
+    rows = -(-n // _REMAP_WIDTH)
+    width = -(-n // rows)
+    mx = np.empty(rows * width, dtype=np.float32)
+    my = np.empty(rows * width, dtype=np.float32)
     mx[:n] = x_px
     my[:n] = y_px
-    out = cv2.remap(image, mx.reshape(-1, _REMAP_WIDTH), my.reshape(-1, _REMAP_WIDTH), cv2.INTER_LINEAR,
+    mx[n:] = 0.0
+    my[n:] = 0.0
+    out = cv2.remap(image, mx.reshape(rows, width), my.reshape(rows, width), cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_WRAP)
     return out.reshape(-1, *channels)[:n]
 
@@ -179,12 +183,15 @@ class MipTexture:
             frac = frac[:, None]
         out = np.empty((len(u_m), *channels), dtype=np.float32)
         for k in range(int(lo.min(initial=0)), int(lo.max(initial=-1)) + 1):
-            sel = np.flatnonzero(lo == k)
+            sel: np.ndarray | slice = np.flatnonzero(lo == k)
             if len(sel) == 0:
                 continue
-            a = self._level_at(int(k), u_m[sel], v_m[sel])
+            if len(sel) == len(lo):  # every point at one level (a texture coarser than the pixels)
+                sel = slice(None)
+            u_sel, v_sel = u_m[sel], v_m[sel]
+            a = self._level_at(int(k), u_sel, v_sel)
             if k + 1 < n_levels:
-                b = self._level_at(int(k) + 1, u_m[sel], v_m[sel])
+                b = self._level_at(int(k) + 1, u_sel, v_sel)
                 out[sel] = a + frac[sel] * (b - a)
             else:
                 out[sel] = a
