@@ -611,13 +611,17 @@ class Renderer:
                     first: tuple[np.ndarray, np.ndarray, np.ndarray]) -> _WorldHits:
         """The rays `k` that end on terrain or a rock; first : (triangle, range, barycentric uv) of every ray."""
         tri, t, uv = first
-        tk = t[k]
-        dk = d_site[k]
-        p = o_site[k] + tk[:, None] * dk
-        obj = self._face_object[tri[k]]
-        n_geo = self._world.face_normals[tri[k]]
+        rays: np.ndarray | slice = slice(None) if len(k) == len(t) else k  # every ray hit: views, no gathers
+        tk = t[rays]
+        dk = d_site[rays]
+        # one camera centre for all rays: the same sums, without gathering the broadcast origins
+        o = o_site[:1] if o_site.strides[0] == 0 else o_site[rays]
+        p = o + tk[:, None] * dk
+        tri_k = tri[rays]
+        obj = self._face_object[tri_k]
+        n_geo = self._world.face_normals[tri_k]
         sign = np.where(np.einsum("ij,ij->i", n_geo, dk) > 0, -1.0, 1.0)[:, None]  # face the camera
-        return _WorldHits(k=k, t_m=tk, d_site=dk, p_site=p, obj=obj, tri=tri[k], uv=uv[k], sign=sign,
+        return _WorldHits(k=k, t_m=tk, d_site=dk, p_site=p, obj=obj, tri=tri_k, uv=uv[rays], sign=sign,
                           n_geo=n_geo * sign)
 
     def _sun_lit(self, hits: _WorldHits, T: Pose, rover: PosedRoverBody,
@@ -670,8 +674,9 @@ class Renderer:
             pass
         elif np.any(soil):
             s_idx = np.flatnonzero(soil)
-            pebble_log_albedo, pebble_slope = self._textures.pebble(p[s_idx], footprint[s_idx])
-            tex[s_idx] = (self._textures.soil(p[s_idx], footprint[s_idx]) * self.scene.soil.texture_contrast
+            p_soil, footprint_soil = p[s_idx], footprint[s_idx]
+            pebble_log_albedo, pebble_slope = self._textures.pebble(p_soil, footprint_soil)
+            tex[s_idx] = (self._textures.soil(p_soil, footprint_soil) * self.scene.soil.texture_contrast
                           + pebble_log_albedo)
             n_s[s_idx] = _bumped_normals(n_s[s_idx], pebble_slope)
         if self.textured and not np.all(soil):
@@ -747,7 +752,10 @@ def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
 
 def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:
     """R @ v for each row of v (n, 3), without BLAS (whose threads only cost time at this size)."""
-    return v[:, 0:1] * R[:, 0] + v[:, 1:2] * R[:, 1] + v[:, 2:3] * R[:, 2]
+    out = v[:, 0:1] * R[:, 0]
+    out += v[:, 1:2] * R[:, 1]
+    out += v[:, 2:3] * R[:, 2]
+    return out
 
 
 def _dot(v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -779,6 +787,8 @@ def _rays_hit_box(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.n
     """Indices of the rays from `origin` (3,) or their own origins (n, 3) along `dirs` (n, 3) that meet the
     box [lo, hi] ahead."""
     o = np.broadcast_to(np.asarray(origin, dtype=float), dirs.shape)
+    if o.strides[0] == 0:  # one origin: its offsets to the box once, not once per ray
+        o = o[:1]
     t_near = np.zeros(len(dirs))
     t_far = np.full(len(dirs), np.inf)
     for axis in range(3):
