@@ -545,7 +545,7 @@ class Renderer:
         shadow = np.empty(n, dtype=bool)
         for i in range(0, n, _CHUNK_PX):
             sl = slice(i, min(n, i + _CHUNK_PX))
-            d_rover = _rotate(rays_head[sl].astype(np.float64), R_head)
+            d_rover = _rotate(rays_head[sl], R_head)
             radiance[sl], ids[sl], rng_m[sl], shadow[sl] = self._shade_rays(T, c_rover, d_rover, rover, shade)
             if tick is not None:
                 tick()
@@ -751,11 +751,18 @@ def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
 
 
 def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """R @ v for each row of v (n, 3), without BLAS (whose threads only cost time at this size)."""
-    out = v[:, 0:1] * R[:, 0]
-    out += v[:, 1:2] * R[:, 1]
-    out += v[:, 2:3] * R[:, 2]
-    return out
+    """R @ v for each row of v (n, 3), without BLAS (whose threads only cost time at this size): each
+    component summed in the order (x R[i, 0] + y R[i, 1]) + z R[i, 2], over contiguous columns (the (n, 1)
+    by (3,) broadcast runs four times slower). Returns an (n, 3) view of a (3, n) array, in float64 when
+    v or R is."""
+    dtype = np.result_type(v.dtype, R.dtype)
+    x, y, z = (v[:, j].astype(dtype) for j in range(3))
+    out = np.empty((3, len(v)), dtype=dtype)
+    for i in range(3):
+        np.multiply(x, R[i, 0], out=out[i])
+        out[i] += y * R[i, 1]
+        out[i] += z * R[i, 2]
+    return out.T
 
 
 def _dot(v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -883,7 +890,7 @@ class BenchShot:
         centres = renderer.mast.camera_centres(self.az_rad, self.el_rad)
         rays = []
         for eye, (x0, y0, w, h) in enumerate(renderer._windows(None if full else self.subframe)):
-            d_site = _rotate(renderer._rays_window(eye, x0, y0, w, h).astype(np.float64), R_site_head)
+            d_site = _rotate(renderer._rays_window(eye, x0, y0, w, h), R_site_head)
             rays.append((np.broadcast_to(T.apply(centres[eye]), d_site.shape), d_site))
         return rays
 
