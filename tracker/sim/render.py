@@ -569,7 +569,7 @@ class Renderer:
         sun_site = self.scene.sun.direction_site()
         if np.any(on_rover):
             r = np.flatnonzero(on_rover)
-            self._shade_rover_body(_RoverHits(r=r, tri=tri_r[r], t_m=t_r[r], d_rover=d_rover[r]), T, rover,
+            self._shade_rover_body(_RoverHits(r=r, tri=tri_r[r], t_m=t_r[r], d_rover=_rows(d_rover, r)), T, rover,
                                    sun_site, out)
         if not np.any(on_world):
             return out.arrays()
@@ -591,7 +591,8 @@ class Renderer:
         # only rays that enter the body's box can see the rover (the camera bar is behind the cameras)
         cand = _rays_hit_box(c_all, d_rover, *self._rover_body_box())
         if len(cand):
-            tri_r[cand], t_r[cand], _ = rover.first_hits(np.ascontiguousarray(c_all[cand]), d_rover[cand])
+            tri_r[cand], t_r[cand], _ = rover.first_hits(np.ascontiguousarray(_rows(c_all, cand)),
+                                                             _rows(d_rover, cand))
         return tri_r, t_r
 
     def _shade_rover_body(self, hits: _RoverHits, T: Pose, rover: PosedRoverBody, sun_site: np.ndarray,
@@ -600,7 +601,7 @@ class Renderer:
         r = hits.r
         out.ids[r] = OBJECT_ROVER
         out.rng_m[r] = hits.t_m
-        nr = rover.face_normals[hits.tri]
+        nr = _rows(rover.face_normals, hits.tri)
         nr = np.where((np.einsum("ij,ij->i", nr, hits.d_rover) > 0)[:, None], -nr, nr)
         sun_rover = T.rotation.T @ sun_site
         cos_i = np.maximum(_dot(nr, sun_rover), 0.0)
@@ -613,15 +614,14 @@ class Renderer:
         tri, t, uv = first
         rays: np.ndarray | slice = slice(None) if len(k) == len(t) else k  # every ray hit: views, no gathers
         tk = t[rays]
-        dk = d_site[rays]
+        dk = _rows(d_site, rays)
         # one camera centre for all rays: the same sums, without gathering the broadcast origins
-        o = o_site[:1] if o_site.strides[0] == 0 else o_site[rays]
-        p = o + tk[:, None] * dk
+        p = (o_site[:1] if o_site.strides[0] == 0 else _rows(o_site, rays)) + tk[:, None] * dk
         tri_k = tri[rays]
         obj = self._face_object[tri_k]
-        n_geo = self._world.face_normals[tri_k]
+        n_geo = _rows(self._world.face_normals, tri_k)
         sign = np.where(np.einsum("ij,ij->i", n_geo, dk) > 0, -1.0, 1.0)[:, None]  # face the camera
-        return _WorldHits(k=k, t_m=tk, d_site=dk, p_site=p, obj=obj, tri=tri_k, uv=uv[rays], sign=sign,
+        return _WorldHits(k=k, t_m=tk, d_site=dk, p_site=p, obj=obj, tri=tri_k, uv=_rows(uv, rays), sign=sign,
                           n_geo=n_geo * sign)
 
     def _sun_lit(self, hits: _WorldHits, T: Pose, rover: PosedRoverBody,
@@ -634,12 +634,12 @@ class Renderer:
         rover_shade = np.zeros(len(hits.k), dtype=bool)
         f_idx = np.flatnonzero(facing)
         if len(f_idx):
-            origins = p[f_idx] + _SHADOW_EPS_M * n_geo[f_idx]
+            origins = _rows(p, f_idx) + _SHADOW_EPS_M * _rows(n_geo, f_idx)
             blocked = self._world.occluded(origins, sun_site)
             lit[f_idx[blocked]] = False
             still = f_idx[~blocked]
             if len(still):
-                by_rover = still[self._rover_blocks_sun(T, origins[~blocked], rover)]
+                by_rover = still[self._rover_blocks_sun(T, np.compress(~blocked, origins, axis=0), rover)]
                 lit[by_rover] = False
                 rover_shade[by_rover] = True
         return lit, rover_shade
@@ -674,15 +674,15 @@ class Renderer:
             pass
         elif np.any(soil):
             s_idx = np.flatnonzero(soil)
-            p_soil, footprint_soil = p[s_idx], footprint[s_idx]
+            p_soil, footprint_soil = _rows(p, s_idx), footprint[s_idx]
             pebble_log_albedo, pebble_slope = self._textures.pebble(p_soil, footprint_soil)
             tex[s_idx] = (self._textures.soil(p_soil, footprint_soil) * self.scene.soil.texture_contrast
                           + pebble_log_albedo)
-            n_s[s_idx] = _bumped_normals(n_s[s_idx], pebble_slope)
+            n_s[s_idx] = _bumped_normals(_rows(n_s, s_idx), pebble_slope)
         if self.textured and not np.all(soil):
             r_idx = np.flatnonzero(~soil)
-            local = p[r_idx] + self._obj_offset[obj[r_idx]]  # each rock its own part of the texture
-            tex[r_idx] = self._textures.rock_triplanar(local, n_s[r_idx], footprint[r_idx]) * ROCK_TEXTURE_CONTRAST
+            local = _rows(p, r_idx) + _rows(self._obj_offset, obj[r_idx])  # each rock its own part of the texture
+            tex[r_idx] = self._textures.rock_triplanar(local, _rows(n_s, r_idx), footprint[r_idx]) * ROCK_TEXTURE_CONTRAST
         return tex
 
     def _diffuse(self, cos_tilt: np.ndarray, sun_site: np.ndarray) -> np.ndarray:
@@ -718,7 +718,7 @@ class Renderer:
         toward_sun = (rel[:, 0] * sun_site[0] + rel[:, 1] * sun_site[1]) / max(float(np.hypot(*sun_site[:2])), 1e-9)
         cand = np.flatnonzero((horiz < reach) & (toward_sun < 1.5))
         if len(cand):
-            p_rover = _rotate(p_site[cand] - T.translation_m, T.rotation.T)
+            p_rover = _rotate(_rows(p_site, cand) - T.translation_m, T.rotation.T)
             out[cand] = rover.occluded(p_rover, T.rotation.T @ sun_site)
         return out
 
@@ -748,6 +748,12 @@ def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
     n[:, 0] -= slope_xy[:, 0]
     n[:, 1] -= slope_xy[:, 1]
     return n / row_norms(n)
+
+
+def _rows(a: np.ndarray, idx: np.ndarray | slice) -> np.ndarray:
+    """The rows idx of a (n, ...): np.take, four times the speed of a fancy index on (n, 3) rows; a view
+    for a slice."""
+    return a[idx] if isinstance(idx, slice) else np.take(a, idx, axis=0)
 
 
 def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:

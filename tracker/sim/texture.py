@@ -192,7 +192,7 @@ class MipTexture:
             a = self._level_at(int(k), u_sel, v_sel)
             if k + 1 < n_levels:
                 b = self._level_at(int(k) + 1, u_sel, v_sel)
-                out[sel] = a + frac[sel] * (b - a)
+                out[sel] = a + (frac[sel] if isinstance(sel, slice) else np.take(frac, sel, axis=0)) * (b - a)
             else:
                 out[sel] = a
         return out
