@@ -76,24 +76,22 @@ class EmbreeMesh:
         return np.asarray(res) != -1
 
     def smooth_normals(self, tri: np.ndarray, uv: np.ndarray) -> np.ndarray:
-        """Vertex normals (n, 3) blended with Embree's barycentric (u, v) on triangles tri (n,)."""
+        """Vertex normals (n, 3) blended with Embree's barycentric (u, v) on triangles tri (n,): a view of a
+        (3, n) array, each component computed over contiguous columns (rows of three run slowly in numpy)."""
         cn = np.take(self.corner_normals, tri, axis=0)  # np.take: four times a fancy index's speed on rows
-        u = uv[:, :1]
-        v = uv[:, 1:]
-        n = (1.0 - u - v) * cn[:, 0] + u * cn[:, 1] + v * cn[:, 2]
-        nn = row_norms(n)
-        out = n / np.maximum(nn, 1e-300)
-        flat = np.flatnonzero(~(nn[:, 0] > 1e-9))  # where the corner normals cancel, the face's own
+        u = uv[:, 0]
+        v = uv[:, 1]
+        w = 1.0 - u - v
+        n = np.empty((3, len(tri)))
+        for c in range(3):
+            n[c] = w * cn[:, 0, c] + u * cn[:, 1, c] + v * cn[:, 2, c]
+        nn = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        n /= np.maximum(nn, 1e-300)
+        out = n.T
+        flat = np.flatnonzero(~(nn > 1e-9))  # where the corner normals cancel, the face's own
         if len(flat):
             out[flat] = self.face_normals[tri[flat]]
         return out
-
-
-def row_norms(v: np.ndarray) -> np.ndarray:
-    """(n, 1) Euclidean norms of the rows of v (n, 3): `np.linalg.norm(v, axis=1, keepdims=True)`, the same
-    sums in the same order, without its general-purpose set-up."""
-    x, y, z = v[:, 0], v[:, 1], v[:, 2]
-    return np.sqrt(x * x + y * y + z * z)[:, None]
 
 
 class RoverBodyMeshes:

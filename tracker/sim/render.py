@@ -25,7 +25,7 @@ from tracker.errors import TrackingError
 from tracker.frames import Pose
 from tracker.mast import NavcamMast
 from tracker.sim.camera_rays import CameraRayCache
-from tracker.sim.embree_mesh import EmbreeMesh, PosedRoverBody, RoverBodyMeshes, require_embree, row_norms
+from tracker.sim.embree_mesh import EmbreeMesh, PosedRoverBody, RoverBodyMeshes, require_embree
 from tracker.sim.scene import (
     OBJECT_FIRST_ROCK,
     OBJECT_ROVER,
@@ -678,7 +678,9 @@ class Renderer:
             pebble_log_albedo, pebble_slope = self._textures.pebble(p_soil, footprint_soil)
             tex[s_idx] = (self._textures.soil(p_soil, footprint_soil) * self.scene.soil.texture_contrast
                           + pebble_log_albedo)
-            n_s[s_idx] = _bumped_normals(_rows(n_s, s_idx), pebble_slope)
+            bumped = _bumped_normals(_rows(n_s, s_idx), pebble_slope)
+            for c in range(3):  # column by column: a scatter of (n, 3) rows runs slowly
+                n_s[:, c][s_idx] = bumped[:, c]
         if self.textured and not np.all(soil):
             r_idx = np.flatnonzero(~soil)
             local = _rows(p, r_idx) + _rows(self._obj_offset, obj[r_idx])  # each rock its own part of the texture
@@ -741,13 +743,18 @@ def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
     (n, 3, site frame, +Z down) tilted by the relief's slope (n, 2), d(height up)/d(site x, y).
 
     The surface is z = z_ground(x, y) - h(x, y), whose upward normal is along
-    (dz_ground/dx - dh/dx, dz_ground/dy - dh/dy, -1).
+    (dz_ground/dx - dh/dx, dz_ground/dy - dh/dy, -1). Computed over contiguous columns; returns a view of
+    a (3, n) array.
     """
-    nz = np.minimum(n_up_site[:, 2:3], -1e-3)
-    n = n_up_site / -nz
-    n[:, 0] -= slope_xy[:, 0]
-    n[:, 1] -= slope_xy[:, 1]
-    return n / row_norms(n)
+    down = -np.minimum(n_up_site[:, 2], -1e-3)
+    n = np.empty((3, len(n_up_site)))
+    np.divide(n_up_site[:, 0], down, out=n[0])
+    np.divide(n_up_site[:, 1], down, out=n[1])
+    np.divide(n_up_site[:, 2], down, out=n[2])
+    n[0] -= slope_xy[:, 0]
+    n[1] -= slope_xy[:, 1]
+    n /= np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    return n.T
 
 
 def _rows(a: np.ndarray, idx: np.ndarray | slice) -> np.ndarray:

@@ -179,9 +179,8 @@ class MipTexture:
         lo = np.minimum(np.floor(level).astype(np.int64), n_levels - 1)
         frac = (level - lo).astype(np.float32)
         channels = self.levels[0].shape[2:]
-        if channels:
-            frac = frac[:, None]
-        out = np.empty((len(u_m), *channels), dtype=np.float32)
+        # channels side by side, each contiguous (rows of c values run slowly in numpy); (n, c) view at the end
+        out = np.empty((*channels, len(u_m)), dtype=np.float32)
         for k in range(int(lo.min(initial=0)), int(lo.max(initial=-1)) + 1):
             sel: np.ndarray | slice = np.flatnonzero(lo == k)
             if len(sel) == 0:
@@ -190,12 +189,14 @@ class MipTexture:
                 sel = slice(None)
             u_sel, v_sel = u_m[sel], v_m[sel]
             a = self._level_at(int(k), u_sel, v_sel)
-            if k + 1 < n_levels:
-                b = self._level_at(int(k) + 1, u_sel, v_sel)
-                out[sel] = a + (frac[sel] if isinstance(sel, slice) else np.take(frac, sel, axis=0)) * (b - a)
-            else:
-                out[sel] = a
-        return out
+            b = self._level_at(int(k) + 1, u_sel, v_sel) if k + 1 < n_levels else None
+            f = frac[sel]
+            if not channels:
+                out[sel] = a if b is None else a + f * (b - a)
+                continue
+            for c in range(channels[0]):
+                out[c][sel] = a[:, c] if b is None else a[:, c] + f * (b[:, c] - a[:, c])
+        return out.T if channels else out
 
     def _level_at(self, k: int, u_m: np.ndarray, v_m: np.ndarray) -> np.ndarray:
         img = self.levels[k]
