@@ -260,16 +260,22 @@ def _lift_53(x: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
     even length, with symmetric extension: (low, high) halves."""
     x = np.moveaxis(x, axis, 0)
     even, odd = x[0::2].copy(), x[1::2].copy()
-    odd -= 0.5 * (even + np.concatenate([even[1:], even[-1:]], axis=0))
-    even += 0.25 * (np.concatenate([odd[:1], odd[:-1]], axis=0) + odd)
+    # predict odd[i] from even[i] + even[i + 1] (the last from even[-1] twice), then update even[i]
+    # from odd[i - 1] + odd[i] (the first from odd[0] twice)
+    odd[:-1] -= 0.5 * (even[:-1] + even[1:])
+    odd[-1] -= 0.5 * (even[-1] + even[-1])
+    even[1:] += 0.25 * (odd[:-1] + odd[1:])
+    even[0] += 0.25 * (odd[0] + odd[0])
     return np.moveaxis(even, 0, axis), np.moveaxis(odd, 0, axis)
 
 
 def _unlift_53(even: np.ndarray, odd: np.ndarray, axis: int) -> np.ndarray:
     """Inverse of `_lift_53`."""
     even, odd = np.moveaxis(even, axis, 0).copy(), np.moveaxis(odd, axis, 0).copy()
-    even -= 0.25 * (np.concatenate([odd[:1], odd[:-1]], axis=0) + odd)
-    odd += 0.5 * (even + np.concatenate([even[1:], even[-1:]], axis=0))
+    even[1:] -= 0.25 * (odd[:-1] + odd[1:])
+    even[0] -= 0.25 * (odd[0] + odd[0])
+    odd[:-1] += 0.5 * (even[:-1] + even[1:])
+    odd[-1] += 0.5 * (even[-1] + even[-1])
     out = np.empty((2 * len(even),) + even.shape[1:], dtype=even.dtype)
     out[0::2], out[1::2] = even, odd
     return np.moveaxis(out, 0, axis)
@@ -354,6 +360,8 @@ class _DeadZoneCoder:
         ordered = np.concatenate([np.sort(b, axis=None) for b in bands])
         self.sorted_sign, self.sorted_mag = np.sign(ordered), np.abs(ordered)
         self.band_first = np.concatenate([[0], np.cumsum(self.sizes)[:-1]])
+        self._q = np.empty(len(ordered))  # each step's sorted symbols, written in place
+        self._new_run = np.empty(len(ordered), dtype=bool)
 
     def quantised(self, step: float) -> tuple[np.ndarray, np.ndarray]:
         """(low band's symbols, the detail bands' symbols as one flat array), floats holding integers."""
@@ -361,8 +369,11 @@ class _DeadZoneCoder:
 
     def bits(self, step: float) -> float:
         """The coded size (bits) at a quantiser step: the same sums, band by band, as `_entropy_bits`."""
-        q = self.sorted_sign * np.floor(self.sorted_mag / step)
-        new_run = np.empty(len(q), dtype=bool)
+        q = self._q
+        np.divide(self.sorted_mag, step, out=q)
+        np.floor(q, out=q)
+        q *= self.sorted_sign
+        new_run = self._new_run
         np.not_equal(q[1:], q[:-1], out=new_run[1:])
         new_run[self.band_first] = True
         starts = np.flatnonzero(new_run)
