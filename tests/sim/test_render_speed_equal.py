@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from tracker.sim.hazcam import HazcamRig
-from tracker.sim.render import Renderer, look_at_target
+from tracker.sim.render import Renderer, benchmark_render, look_at_target
 from tracker.sim.rig import SimRig
 from tracker.sim.scene import load_scene
 
@@ -238,3 +238,11 @@ if __name__ == "__main__":
     for name in SCENES:
         for key, value in render_cases(name).items():
             print(f'    "{key}": "{digest(value)}",')
+
+
+def test_render_benchmark_gives_the_least_cpu_time_beside_the_median_wall_time(default_renderer) -> None:
+    r = benchmark_render(repeats=2, full_repeats=1, renderer=default_renderer)
+    for name in ("render_subframe_pair", "embree_subframe_pair", "render_full_frame_pair", "embree_full_frame_pair"):
+        assert 0 < r[f"{name}_cpu_ms"] < 60_000 and r[f"{name}_ms"] > 0
+    assert r["render_subframe_cpu_vs_embree"] == r["render_subframe_pair_cpu_ms"] / r["embree_subframe_pair_cpu_ms"]
+    assert r["render_full_frame_cpu_vs_embree"] > 1.0  # shading, shadows and noise cost more than the first hits

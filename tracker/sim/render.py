@@ -865,13 +865,18 @@ def benchmark_render(scene_name: str = "default", *, repeats: int = 5, full_repe
     })
     if downlink_rig is not None:
         rig = downlink_rig(renderer)
-        out["render_downlinked_subframe_pair_ms"] = _median_ms(
+        _put(out, "render_downlinked_subframe_pair", _timings(
             lambda i: rig.render_pair(shot.T, shot.az_rad, shot.el_rad, subframe=shot.subframe, image_index=i,
-                                      downlink=True), repeats)
+                                      downlink=True), repeats))
         out["render_downlinked_subframe_vs_embree"] = (out["render_downlinked_subframe_pair_ms"]
                                                        / out["embree_subframe_pair_ms"])
+        out["render_downlinked_subframe_cpu_vs_embree"] = (out["render_downlinked_subframe_pair_cpu_ms"]
+                                                           / out["embree_subframe_pair_cpu_ms"])
     out["render_subframe_vs_embree"] = out["render_subframe_pair_ms"] / out["embree_subframe_pair_ms"]
     out["render_full_frame_vs_embree"] = out["render_full_frame_pair_ms"] / out["embree_full_frame_pair_ms"]
+    out["render_subframe_cpu_vs_embree"] = out["render_subframe_pair_cpu_ms"] / out["embree_subframe_pair_cpu_ms"]
+    out["render_full_frame_cpu_vs_embree"] = (out["render_full_frame_pair_cpu_ms"]
+                                              / out["embree_full_frame_pair_cpu_ms"])
     return out
 
 
@@ -914,25 +919,32 @@ class BenchShot:
 
 
 def _timed_pairs(shot: BenchShot, repeats: int, full_repeats: int) -> dict[str, float]:
-    """Median times (ms) of the rendered subframe and full-frame pairs and of bare Embree on their rays."""
+    """Times (ms) of the rendered subframe and full-frame pairs and of bare Embree on their rays: the
+    median wall time (`<name>_ms`) and the least CPU time (`<name>_cpu_ms`, which other processes on a
+    shared machine disturb less)."""
     renderer, T, az, el, subframe = shot.renderer, shot.T, shot.az_rad, shot.el_rad, shot.subframe
     renderer.render_pair(T, az, el, subframe=subframe)  # warm-up
     sub_rays, full_rays = shot.site_rays(full=False), shot.site_rays(full=True)
-    return {
-        "render_subframe_pair_ms": _median_ms(
-            lambda i: renderer.render_pair(T, az, el, subframe=subframe, image_index=i), repeats),
-        "embree_subframe_pair_ms": _median_ms(lambda i: shot.bare_first_hits(sub_rays), repeats),
-        "render_full_frame_pair_ms": _median_ms(lambda i: renderer.render_pair(T, az, el, image_index=i),
-                                                full_repeats),
-        "embree_full_frame_pair_ms": _median_ms(lambda i: shot.bare_first_hits(full_rays), full_repeats),
-    }
+    out: dict[str, float] = {}
+    _put(out, "render_subframe_pair",
+         _timings(lambda i: renderer.render_pair(T, az, el, subframe=subframe, image_index=i), repeats))
+    _put(out, "embree_subframe_pair", _timings(lambda i: shot.bare_first_hits(sub_rays), repeats))
+    _put(out, "render_full_frame_pair",
+         _timings(lambda i: renderer.render_pair(T, az, el, image_index=i), full_repeats))
+    _put(out, "embree_full_frame_pair", _timings(lambda i: shot.bare_first_hits(full_rays), full_repeats))
+    return out
 
 
-def _median_ms(fn: Callable[[int], object], n: int) -> float:
-    """The median time (ms) of `fn(i)` over i = 0 .. n - 1."""
-    times = []
+def _put(out: dict[str, float], name: str, timings: tuple[float, float]) -> None:
+    out[f"{name}_ms"], out[f"{name}_cpu_ms"] = timings
+
+
+def _timings(fn: Callable[[int], object], n: int) -> tuple[float, float]:
+    """The median wall time and the least CPU time (ms) of `fn(i)` over i = 0 .. n - 1."""
+    wall, cpu = [], []
     for i in range(n):
-        s = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         fn(i)
-        times.append(time.perf_counter() - s)
-    return 1e3 * statistics.median(times)
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - w)
+    return 1e3 * statistics.median(wall), 1e3 * min(cpu)
