@@ -182,11 +182,11 @@ class MipTexture:
         # channels side by side, each contiguous (rows of c values run slowly in numpy); (n, c) view at the end
         out = np.empty((*channels, len(u_m)), dtype=np.float32)
         for k in range(int(lo.min(initial=0)), int(lo.max(initial=-1)) + 1):
-            sel: np.ndarray | slice = np.flatnonzero(lo == k)
-            if len(sel) == 0:
+            at_k = np.flatnonzero(lo == k)
+            if len(at_k) == 0:
                 continue
-            if len(sel) == len(lo):  # every point at one level (a texture coarser than the pixels)
-                sel = slice(None)
+            # every point at one level (a texture coarser than the pixels): views, no gathers
+            sel: np.ndarray | slice = slice(None) if len(at_k) == len(lo) else at_k
             u_sel, v_sel = u_m[sel], v_m[sel]
             a = self._level_at(int(k), u_sel, v_sel)
             b = self._level_at(int(k) + 1, u_sel, v_sel) if k + 1 < n_levels else None
