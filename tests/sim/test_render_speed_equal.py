@@ -1,5 +1,5 @@
 """The renderer's speed-ups change no pixel: images, per-pixel truth and exposures of fixed views, seeds and
-noise draws are bit for bit those of the renderer before them (main at eb34cef), held as SHA-256 digests.
+noise draws are bit for bit those of the renderer at eb34cef, held as SHA-256 digests.
 
 The views cover every path a pixel takes: the dry-run's downlinked 161 x 161 subframe pairs (error
 sources, ICER) in three scenes, full frames, the rover's own body and its shadow, the truth without
@@ -226,7 +226,7 @@ def render_cases(scene_name: str) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("scene_name", SCENES)
-def test_rendered_arrays_are_bit_for_bit_the_renderers_before_the_speed_ups(scene_name: str) -> None:
+def test_rendered_arrays_are_bit_for_bit_those_of_eb34cef(scene_name: str) -> None:
     got = {k: digest(v) for k, v in render_cases(scene_name).items()}
     want = {k: v for k, v in DIGESTS.items() if k.startswith(f"{scene_name}/")}
     assert set(got) == set(want)
