@@ -545,7 +545,7 @@ class Renderer:
         shadow = np.empty(n, dtype=bool)
         for i in range(0, n, _CHUNK_PX):
             sl = slice(i, min(n, i + _CHUNK_PX))
-            d_rover = _rotate(rays_head[sl].astype(np.float64), R_head)
+            d_rover = _rotate(rays_head[sl], R_head)
             radiance[sl], ids[sl], rng_m[sl], shadow[sl] = self._shade_rays(T, c_rover, d_rover, rover, shade)
             if tick is not None:
                 tick()
@@ -569,7 +569,7 @@ class Renderer:
         sun_site = self.scene.sun.direction_site()
         if np.any(on_rover):
             r = np.flatnonzero(on_rover)
-            self._shade_rover_body(_RoverHits(r=r, tri=tri_r[r], t_m=t_r[r], d_rover=d_rover[r]), T, rover,
+            self._shade_rover_body(_RoverHits(r=r, tri=tri_r[r], t_m=t_r[r], d_rover=_rows(d_rover, r)), T, rover,
                                    sun_site, out)
         if not np.any(on_world):
             return out.arrays()
@@ -591,7 +591,8 @@ class Renderer:
         # only rays that enter the body's box can see the rover (the camera bar is behind the cameras)
         cand = _rays_hit_box(c_all, d_rover, *self._rover_body_box())
         if len(cand):
-            tri_r[cand], t_r[cand], _ = rover.first_hits(np.ascontiguousarray(c_all[cand]), d_rover[cand])
+            tri_r[cand], t_r[cand], _ = rover.first_hits(np.ascontiguousarray(_rows(c_all, cand)),
+                                                             _rows(d_rover, cand))
         return tri_r, t_r
 
     def _shade_rover_body(self, hits: _RoverHits, T: Pose, rover: PosedRoverBody, sun_site: np.ndarray,
@@ -600,7 +601,7 @@ class Renderer:
         r = hits.r
         out.ids[r] = OBJECT_ROVER
         out.rng_m[r] = hits.t_m
-        nr = rover.face_normals[hits.tri]
+        nr = _rows(rover.face_normals, hits.tri)
         nr = np.where((np.einsum("ij,ij->i", nr, hits.d_rover) > 0)[:, None], -nr, nr)
         sun_rover = T.rotation.T @ sun_site
         cos_i = np.maximum(_dot(nr, sun_rover), 0.0)
@@ -611,13 +612,16 @@ class Renderer:
                     first: tuple[np.ndarray, np.ndarray, np.ndarray]) -> _WorldHits:
         """The rays `k` that end on terrain or a rock; first : (triangle, range, barycentric uv) of every ray."""
         tri, t, uv = first
-        tk = t[k]
-        dk = d_site[k]
-        p = o_site[k] + tk[:, None] * dk
-        obj = self._face_object[tri[k]]
-        n_geo = self._world.face_normals[tri[k]]
+        rays: np.ndarray | slice = slice(None) if len(k) == len(t) else k  # every ray hit: views, no gathers
+        tk = t[rays]
+        dk = _rows(d_site, rays)
+        # one camera centre for all rays: the same sums, without gathering the broadcast origins
+        p = (o_site[:1] if o_site.strides[0] == 0 else _rows(o_site, rays)) + tk[:, None] * dk
+        tri_k = tri[rays]
+        obj = self._face_object[tri_k]
+        n_geo = _rows(self._world.face_normals, tri_k)
         sign = np.where(np.einsum("ij,ij->i", n_geo, dk) > 0, -1.0, 1.0)[:, None]  # face the camera
-        return _WorldHits(k=k, t_m=tk, d_site=dk, p_site=p, obj=obj, tri=tri[k], uv=uv[k], sign=sign,
+        return _WorldHits(k=k, t_m=tk, d_site=dk, p_site=p, obj=obj, tri=tri_k, uv=_rows(uv, rays), sign=sign,
                           n_geo=n_geo * sign)
 
     def _sun_lit(self, hits: _WorldHits, T: Pose, rover: PosedRoverBody,
@@ -630,12 +634,12 @@ class Renderer:
         rover_shade = np.zeros(len(hits.k), dtype=bool)
         f_idx = np.flatnonzero(facing)
         if len(f_idx):
-            origins = p[f_idx] + _SHADOW_EPS_M * n_geo[f_idx]
+            origins = _rows(p, f_idx) + _SHADOW_EPS_M * _rows(n_geo, f_idx)
             blocked = self._world.occluded(origins, sun_site)
             lit[f_idx[blocked]] = False
             still = f_idx[~blocked]
             if len(still):
-                by_rover = still[self._rover_blocks_sun(T, p[still] + _SHADOW_EPS_M * n_geo[still], rover)]
+                by_rover = still[self._rover_blocks_sun(T, np.compress(~blocked, origins, axis=0), rover)]
                 lit[by_rover] = False
                 rover_shade[by_rover] = True
         return lit, rover_shade
@@ -670,14 +674,17 @@ class Renderer:
             pass
         elif np.any(soil):
             s_idx = np.flatnonzero(soil)
-            pebble_log_albedo, pebble_slope = self._textures.pebble(p[s_idx], footprint[s_idx])
-            tex[s_idx] = (self._textures.soil(p[s_idx], footprint[s_idx]) * self.scene.soil.texture_contrast
+            p_soil, footprint_soil = _rows(p, s_idx), footprint[s_idx]
+            pebble_log_albedo, pebble_slope = self._textures.pebble(p_soil, footprint_soil)
+            tex[s_idx] = (self._textures.soil(p_soil, footprint_soil) * self.scene.soil.texture_contrast
                           + pebble_log_albedo)
-            n_s[s_idx] = _bumped_normals(n_s[s_idx], pebble_slope)
+            bumped = _bumped_normals(_rows(n_s, s_idx), pebble_slope)
+            for c in range(3):  # column by column: a scatter of (n, 3) rows runs slowly
+                n_s[:, c][s_idx] = bumped[:, c]
         if self.textured and not np.all(soil):
             r_idx = np.flatnonzero(~soil)
-            local = p[r_idx] + self._obj_offset[obj[r_idx]]  # each rock its own part of the texture
-            tex[r_idx] = self._textures.rock_triplanar(local, n_s[r_idx], footprint[r_idx]) * ROCK_TEXTURE_CONTRAST
+            local = _rows(p, r_idx) + _rows(self._obj_offset, obj[r_idx])  # each rock its own part of the texture
+            tex[r_idx] = self._textures.rock_triplanar(local, _rows(n_s, r_idx), footprint[r_idx]) * ROCK_TEXTURE_CONTRAST
         return tex
 
     def _diffuse(self, cos_tilt: np.ndarray, sun_site: np.ndarray) -> np.ndarray:
@@ -713,7 +720,7 @@ class Renderer:
         toward_sun = (rel[:, 0] * sun_site[0] + rel[:, 1] * sun_site[1]) / max(float(np.hypot(*sun_site[:2])), 1e-9)
         cand = np.flatnonzero((horiz < reach) & (toward_sun < 1.5))
         if len(cand):
-            p_rover = _rotate(p_site[cand] - T.translation_m, T.rotation.T)
+            p_rover = _rotate(_rows(p_site, cand) - T.translation_m, T.rotation.T)
             out[cand] = rover.occluded(p_rover, T.rotation.T @ sun_site)
         return out
 
@@ -736,18 +743,39 @@ def _bumped_normals(n_up_site: np.ndarray, slope_xy: np.ndarray) -> np.ndarray:
     (n, 3, site frame, +Z down) tilted by the relief's slope (n, 2), d(height up)/d(site x, y).
 
     The surface is z = z_ground(x, y) - h(x, y), whose upward normal is along
-    (dz_ground/dx - dh/dx, dz_ground/dy - dh/dy, -1).
+    (dz_ground/dx - dh/dx, dz_ground/dy - dh/dy, -1). Computed over contiguous columns; returns a view of
+    a (3, n) array.
     """
-    nz = np.minimum(n_up_site[:, 2:3], -1e-3)
-    n = n_up_site / -nz
-    n[:, 0] -= slope_xy[:, 0]
-    n[:, 1] -= slope_xy[:, 1]
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
+    down = -np.minimum(n_up_site[:, 2], -1e-3)
+    n = np.empty((3, len(n_up_site)))
+    np.divide(n_up_site[:, 0], down, out=n[0])
+    np.divide(n_up_site[:, 1], down, out=n[1])
+    np.divide(n_up_site[:, 2], down, out=n[2])
+    n[0] -= slope_xy[:, 0]
+    n[1] -= slope_xy[:, 1]
+    n /= np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    return n.T
+
+
+def _rows(a: np.ndarray, idx: np.ndarray | slice) -> np.ndarray:
+    """The rows idx of a (n, ...): np.take, four times the speed of a fancy index on (n, 3) rows; a view
+    for a slice."""
+    return a[idx] if isinstance(idx, slice) else np.take(a, idx, axis=0)
 
 
 def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """R @ v for each row of v (n, 3), without BLAS (whose threads only cost time at this size)."""
-    return v[:, 0:1] * R[:, 0] + v[:, 1:2] * R[:, 1] + v[:, 2:3] * R[:, 2]
+    """R @ v for each row of v (n, 3), without BLAS (whose threads only cost time at this size): each
+    component summed in the order (x R[i, 0] + y R[i, 1]) + z R[i, 2], over contiguous columns (the (n, 1)
+    by (3,) broadcast runs four times slower). Returns an (n, 3) view of a (3, n) array, in float64 when
+    v or R is."""
+    dtype = np.result_type(v.dtype, R.dtype)
+    x, y, z = (v[:, j].astype(dtype) for j in range(3))
+    out = np.empty((3, len(v)), dtype=dtype)
+    for i in range(3):
+        np.multiply(x, R[i, 0], out=out[i])
+        out[i] += y * R[i, 1]
+        out[i] += z * R[i, 2]
+    return out.T
 
 
 def _dot(v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -779,6 +807,8 @@ def _rays_hit_box(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.n
     """Indices of the rays from `origin` (3,) or their own origins (n, 3) along `dirs` (n, 3) that meet the
     box [lo, hi] ahead."""
     o = np.broadcast_to(np.asarray(origin, dtype=float), dirs.shape)
+    if o.strides[0] == 0:  # one origin: its offsets to the box once, not once per ray
+        o = o[:1]
     t_near = np.zeros(len(dirs))
     t_far = np.full(len(dirs), np.inf)
     for axis in range(3):
@@ -821,14 +851,11 @@ def benchmark_render(scene_name: str = "default", *, repeats: int = 5, full_repe
     if renderer is None:
         renderer = Renderer(scene)
     t2 = time.perf_counter()
-    T = scene.rover_start
-    az, el = look_at_target(scene, T, renderer.mast)
-    subframe = _bench_subframe(renderer, T, (az, el))
+    shot = BenchShot.of(renderer)
     renderer._rays_head(0)
     renderer._rays_head(1)
     t3 = time.perf_counter()
-    out = _timed_pairs(_BenchShot(renderer=renderer, T=T, az_rad=az, el_rad=el, subframe=subframe),
-                       repeats, full_repeats)
+    out = _timed_pairs(shot, repeats, full_repeats)
     out.update({
         "scene_load_ms": 1e3 * (t1 - t0),
         "renderer_setup_ms": 1e3 * (t2 - t1),
@@ -838,18 +865,25 @@ def benchmark_render(scene_name: str = "default", *, repeats: int = 5, full_repe
     })
     if downlink_rig is not None:
         rig = downlink_rig(renderer)
-        out["render_downlinked_subframe_pair_ms"] = _median_ms(
-            lambda i: rig.render_pair(T, az, el, subframe=subframe, image_index=i, downlink=True), repeats)
+        _put(out, "render_downlinked_subframe_pair", _timings(
+            lambda i: rig.render_pair(shot.T, shot.az_rad, shot.el_rad, subframe=shot.subframe, image_index=i,
+                                      downlink=True), repeats))
         out["render_downlinked_subframe_vs_embree"] = (out["render_downlinked_subframe_pair_ms"]
                                                        / out["embree_subframe_pair_ms"])
+        out["render_downlinked_subframe_cpu_vs_embree"] = (out["render_downlinked_subframe_pair_cpu_ms"]
+                                                           / out["embree_subframe_pair_cpu_ms"])
     out["render_subframe_vs_embree"] = out["render_subframe_pair_ms"] / out["embree_subframe_pair_ms"]
     out["render_full_frame_vs_embree"] = out["render_full_frame_pair_ms"] / out["embree_full_frame_pair_ms"]
+    out["render_subframe_cpu_vs_embree"] = out["render_subframe_pair_cpu_ms"] / out["embree_subframe_pair_cpu_ms"]
+    out["render_full_frame_cpu_vs_embree"] = (out["render_full_frame_pair_cpu_ms"]
+                                              / out["embree_full_frame_pair_cpu_ms"])
     return out
 
 
 @dataclass(frozen=True)
-class _BenchShot:
-    """The benchmark's one view: the renderer, the rover's pose, the PMA angles (rad) and the stereo subframe."""
+class BenchShot:
+    """The benchmark's one view: the renderer, the rover's pose (its scene's start), the PMA angles (rad)
+    that centre the target, and the paper's 161 x 161 VTT stereo subframe on the target's true projections."""
 
     renderer: Renderer
     T: Pose
@@ -857,55 +891,60 @@ class _BenchShot:
     el_rad: float
     subframe: Subframe
 
+    @staticmethod
+    def of(renderer: Renderer) -> BenchShot:
+        T = renderer.scene.rover_start
+        az, el = look_at_target(renderer.scene, T, renderer.mast)
+        left_cam, right_cam = renderer.mast.cameras(az, el)
+        p_rover = T.inverse().apply(renderer.scene.target.p_site_m)
+        subframe = (left_cam.project_one(p_rover)[:2], right_cam.project_one(p_rover)[:2], 161)
+        return BenchShot(renderer=renderer, T=T, az_rad=az, el_rad=el, subframe=subframe)
 
-def _bench_subframe(renderer: Renderer, T: Pose, az_el_rad: tuple[float, float]) -> Subframe:
-    """The paper's 161 x 161 VTT stereo subframe, centred on the target's true projections."""
-    left_cam, right_cam = renderer.mast.cameras(*az_el_rad)
-    p_rover = T.inverse().apply(renderer.scene.target.p_site_m)
-    lxy = left_cam.project_one(p_rover)[:2]
-    rxy = right_cam.project_one(p_rover)[:2]
-    return (lxy, rxy, 161)
+    def site_rays(self, *, full: bool) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each eye's rays (origins, unit directions), site frame, of the subframe pair or the full frames:
+        made before a clock starts, so that the floor is the Embree call alone."""
+        renderer, T = self.renderer, self.T
+        R_site_head = T.rotation @ renderer.mast.head_rotation(self.az_rad, self.el_rad)
+        centres = renderer.mast.camera_centres(self.az_rad, self.el_rad)
+        rays = []
+        for eye, (x0, y0, w, h) in enumerate(renderer._windows(None if full else self.subframe)):
+            d_site = _rotate(renderer._rays_window(eye, x0, y0, w, h), R_site_head)
+            rays.append((np.broadcast_to(T.apply(centres[eye]), d_site.shape), d_site))
+        return rays
+
+    def bare_first_hits(self, rays: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Embree first hits of the rays alone: the floor the render is timed against."""
+        for origins, dirs in rays:
+            self.renderer._world.first_hits(origins, dirs)
 
 
-def _timed_pairs(shot: _BenchShot, repeats: int, full_repeats: int) -> dict[str, float]:
-    """Median times (ms) of the rendered subframe and full-frame pairs and of bare Embree on their rays."""
+def _timed_pairs(shot: BenchShot, repeats: int, full_repeats: int) -> dict[str, float]:
+    """Times (ms) of the rendered subframe and full-frame pairs and of bare Embree on their rays: the
+    median wall time (`<name>_ms`) and the least CPU time (`<name>_cpu_ms`, which other processes on a
+    shared machine disturb less)."""
     renderer, T, az, el, subframe = shot.renderer, shot.T, shot.az_rad, shot.el_rad, shot.subframe
-    windows = renderer._windows(subframe)
     renderer.render_pair(T, az, el, subframe=subframe)  # warm-up
-    sub_rays, full_rays = _site_rays(shot, windows), _site_rays(shot, renderer._windows(None))
-    return {
-        "render_subframe_pair_ms": _median_ms(
-            lambda i: renderer.render_pair(T, az, el, subframe=subframe, image_index=i), repeats),
-        "embree_subframe_pair_ms": _median_ms(lambda i: _bare_first_hits(renderer, sub_rays), repeats),
-        "render_full_frame_pair_ms": _median_ms(lambda i: renderer.render_pair(T, az, el, image_index=i),
-                                                full_repeats),
-        "embree_full_frame_pair_ms": _median_ms(lambda i: _bare_first_hits(renderer, full_rays), full_repeats),
-    }
+    sub_rays, full_rays = shot.site_rays(full=False), shot.site_rays(full=True)
+    out: dict[str, float] = {}
+    _put(out, "render_subframe_pair",
+         _timings(lambda i: renderer.render_pair(T, az, el, subframe=subframe, image_index=i), repeats))
+    _put(out, "embree_subframe_pair", _timings(lambda i: shot.bare_first_hits(sub_rays), repeats))
+    _put(out, "render_full_frame_pair",
+         _timings(lambda i: renderer.render_pair(T, az, el, image_index=i), full_repeats))
+    _put(out, "embree_full_frame_pair", _timings(lambda i: shot.bare_first_hits(full_rays), full_repeats))
+    return out
 
 
-def _median_ms(fn: Callable[[int], object], n: int) -> float:
-    """The median time (ms) of `fn(i)` over i = 0 .. n - 1."""
-    times = []
+def _put(out: dict[str, float], name: str, timings: tuple[float, float]) -> None:
+    out[f"{name}_ms"], out[f"{name}_cpu_ms"] = timings
+
+
+def _timings(fn: Callable[[int], object], n: int) -> tuple[float, float]:
+    """The median wall time and the least CPU time (ms) of `fn(i)` over i = 0 .. n - 1."""
+    wall, cpu = [], []
     for i in range(n):
-        s = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         fn(i)
-        times.append(time.perf_counter() - s)
-    return 1e3 * statistics.median(times)
-
-
-def _site_rays(shot: _BenchShot, wins: list[tuple[int, int, int, int]]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Each eye's rays in the site frame, made before the clock starts: the floor is the Embree call."""
-    renderer, T = shot.renderer, shot.T
-    R_site_head = T.rotation @ renderer.mast.head_rotation(shot.az_rad, shot.el_rad)
-    centres = renderer.mast.camera_centres(shot.az_rad, shot.el_rad)
-    rays = []
-    for eye, (x0, y0, w, h) in enumerate(wins):
-        d_site = _rotate(renderer._rays_window(eye, x0, y0, w, h).astype(np.float64), R_site_head)
-        rays.append((np.broadcast_to(T.apply(centres[eye]), d_site.shape), d_site))
-    return rays
-
-
-def _bare_first_hits(renderer: Renderer, rays: list[tuple[np.ndarray, np.ndarray]]) -> None:
-    """Embree first hits of the rays alone: the floor the render is timed against."""
-    for origins, dirs in rays:
-        renderer._world.first_hits(origins, dirs)
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - w)
+    return 1e3 * statistics.median(wall), 1e3 * min(cpu)
