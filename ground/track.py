@@ -22,7 +22,8 @@ import numpy as np
 from ground.designate import Designation, designate_left_only, designate_stereo
 from ground.products import NavcamProduct
 from tracker.camera import CameraModel
-from tracker.errors import CameraModelError, TrackingError
+from tracker.errors import CameraModelError, FrameError, TrackingError
+from tracker.frames import Pose
 from tracker.ncc import NccMatch, ncc_coarse_to_fine
 from tracker.params import VttParams
 from tracker.template import extract_patch, predict_magnification_roll, warp_template
@@ -41,7 +42,8 @@ class Handoff:
     magnification, roll_rad : the template warp from A to B (paper eq. 1-6)
     lost : out of view, or NCC below the loss threshold; message says which
     range_m, range_method : the target's range from A's camera and where it came from
-    p_site_m : (3,) the target in A's site frame
+    p_site_m : (3,) the target in A's site frame, NaN where A gives no rover attitude;
+    p_rover_m : (3,) the target in A's rover frame
     """
 
     pixel: tuple[float, float] | None
@@ -55,6 +57,7 @@ class Handoff:
     range_method: str
     p_site_m: np.ndarray
     message: str
+    p_rover_m: np.ndarray
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -63,14 +66,16 @@ class Handoff:
             "ncc": self.ncc, "ncc_second": self.second_ncc,
             "magnification": self.magnification, "roll_deg": float(np.degrees(self.roll_rad)),
             "lost": self.lost, "range_m": self.range_m, "range_method": self.range_method,
-            "p_site_m": [float(v) for v in self.p_site_m], "message": self.message,
+            "p_rover_m": [float(v) for v in self.p_rover_m],
+            "p_site_m": [float(v) for v in self.p_site_m] if np.all(np.isfinite(self.p_site_m)) else None,
+            "message": self.message,
         }
 
 
 def _lost(pred_xy: tuple[float, float], d: Designation, mag: float, roll: float, message: str) -> Handoff:
     return Handoff(pixel=None, predicted_pixel=pred_xy, ncc=float("nan"), second_ncc=float("nan"),
                    magnification=float(mag), roll_rad=float(roll), lost=True, range_m=d.range_m,
-                   range_method=d.method, p_site_m=d.p_site_m, message=message)
+                   range_method=d.method, p_site_m=d.p_site_m, message=message, p_rover_m=d.p_rover_m)
 
 
 def pixel_size_rad(camera: CameraModel, xy: tuple[float, float]) -> float:
@@ -93,13 +98,29 @@ def _designate(a: NavcamProduct, pixel_xy: tuple[float, float], right: NavcamPro
     return designate_stereo(a, right, pixel_xy, params=params, advise=False)
 
 
+def rover_motion(a: NavcamProduct, b: NavcamProduct) -> Pose:
+    """T_a_b: B's rover frame in A's (the rover's motion between the two images). Where a product gives no
+    rover attitude (a Perseverance raw-image record) the motion is known only when both records name one
+    rover position (the same site and drive counters: the identity); else `TrackingError` naming both."""
+    try:
+        return a.T_site_rover.inverse().compose(b.T_site_rover)
+    except FrameError as err:
+        counters = [(p.label.get("site"), p.label.get("drive")) if isinstance(p.label, dict) else (None, None)
+                    for p in (a, b)]
+        if None not in counters[0] and counters[0] == counters[1]:
+            return Pose.identity()
+        raise TrackingError(f"the rover's motion from {a.path} to {b.path} is not known ({err}); without an "
+                            f"attitude a handoff is made between images of one rover position (the same site "
+                            f"and drive; here {counters[0]} and {counters[1]})") from err
+
+
 def plane_template(a: NavcamProduct, b: NavcamProduct, p_rover_a: np.ndarray, pred_xy: tuple[float, float],
                    size_px: int) -> np.ndarray:
     """(size, size) float32: A's image as B would see it in the size x size pixels around `pred_xy`, through
     the horizontal plane (A's rover frame) through the target `p_rover_a`; A is low-pass filtered by the
     size of B's pixels in A first (no aliasing). Raises `TrackingError` where a ray of B misses the plane
     or A's pixels leave A's image."""
-    T_a_b = a.T_site_rover.inverse().compose(b.T_site_rover)
+    T_a_b = rover_motion(a, b)
     k = np.arange(size_px, dtype=float) - size_px // 2
     grid = np.stack(np.meshgrid(pred_xy[0] + k, pred_xy[1] + k), axis=-1).reshape(-1, 2)
     try:
@@ -152,7 +173,7 @@ def track_between(a: NavcamProduct, pixel_xy: tuple[float, float], b: NavcamProd
         store = extract_patch(a.image, d.pixel, params.template_store_size_px)
     except TrackingError as err:
         raise TrackingError(f"cannot build the template store for {where}: {err}") from err
-    T_b_a = b.T_site_rover.inverse().compose(a.T_site_rover)
+    T_b_a = rover_motion(a, b).inverse()
     p_b = T_b_a.apply(d.p_rover_m)
     h, w = b.image.shape
     half_t = params.template_size_px // 2
@@ -192,4 +213,4 @@ def track_between(a: NavcamProduct, pixel_xy: tuple[float, float], b: NavcamProd
            else f"tracked {offset:.1f} px from the prediction" + (" (at the image edge)" if edge else ""))
     return Handoff(pixel=px, predicted_pixel=pred_xy, ncc=float(m.score), second_ncc=float(m.second_score),
                    magnification=float(mag), roll_rad=float(roll), lost=bool(lost), range_m=d.range_m,
-                   range_method=d.method, p_site_m=d.p_site_m, message=msg)
+                   range_method=d.method, p_site_m=d.p_site_m, message=msg, p_rover_m=d.p_rover_m)

@@ -1,6 +1,7 @@
 """Designation on simulated Perseverance pairs (`vtt render --rover m2020`, Navcam and front Hazcam): the
 raw-image record gives no rover attitude, so the answer is made in the rover frame and the site frame is
-refused by name; each stereo point lies within its stated 3 sigma of the rendered truth."""
+refused by name; each stereo point lies within its stated 3 sigma of the rendered truth. `vtt track` hands a
+Navcam pick to the front Hazcam of the same rover position (one site and drive: no attitude needed)."""
 
 from __future__ import annotations
 
@@ -87,3 +88,50 @@ def test_the_other_cameras_right_eye_is_refused_by_name(pair: tuple[str, dict], 
                       "navcam" if camera != "navcam" else "front-hazcam", "--seed", "0", "--out", str(tmp_path)])
     err = run_error(capsys, "designate", "--left", left, "--right", other["right"], "--pixel", "640", "660")
     assert "is not the stereo partner" in err
+
+
+def test_a_navcam_pick_hands_off_to_the_front_hazcam_of_the_same_position(
+        tmp_path_factory: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]) -> None:
+    """Ground picks 2.7-3.1 m ahead on the Navcam pair: the stereo point projected through the Hazcam's
+    flight model lands within 5 px of the true point's pixel (through its TRUE model; measured 2.3-3.4 px,
+    the simulated mast's pointing and the two calibrations, well inside the 80 px search), and every target
+    the NCC keeps is found within 3 px of it (2 of 4 kept, 0.2-0.4 px; the others are lost by name, the
+    NCC under 0.70, as Opportunity's are 3 m ahead in tests/ground/test_track_hazcam.py)."""
+    from tracker.camera import CameraModel
+
+    nav = vtt_json(["render", "default", "--rover", "m2020", "--seed", "0", "--out", str(tmp_path_factory.mktemp("n"))])
+    haz = vtt_json(["render", "default", "--rover", "m2020", "--camera", "front-hazcam", "--seed", "0",
+                    "--out", str(tmp_path_factory.mktemp("h"))])
+    truth = np.load(nav["xyz_truth"]).astype(np.float64)
+    haz_true = CameraModel.from_dict(json.loads(Path(haz["truth"]).read_text())["true_camera"]["left"])
+    errors, kept = [], []
+    for x, y in ((340.0, 800.0), (640.0, 800.0), (940.0, 800.0), (640.0, 660.0)):
+        code = main(["track", "--from", nav["left"], "--right", nav["right"], "--pixel", str(x), str(y),
+                     "--to", haz["left"], "--json"])
+        out = capsys.readouterr()
+        assert code == 0, out.err
+        h = json.loads(out.out)
+        assert h["p_site_m"] is None
+        true_xy, _ = haz_true.project(truth[int(y), int(x)])
+        errors.append(float(np.linalg.norm(np.asarray(h["predicted_pixel"]) - true_xy)))
+        if h["lost"]:
+            assert "NCC" in h["message"], h["message"]
+        else:
+            kept.append(float(np.linalg.norm(np.asarray(h["pixel"]) - true_xy)))
+    with capsys.disabled():
+        print(f"\nNavcam -> Hazcam handoff, px from the true pixel: predicted {[round(e, 2) for e in errors]}, "
+              f"tracked {[round(e, 2) for e in kept]}")
+    assert max(errors) <= 5.0 and len(kept) >= 2 and max(kept) <= 3.0
+
+
+def test_a_handoff_between_two_rover_positions_without_attitude_is_refused(
+        pair: tuple[str, dict], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    camera, rendered = pair
+    moved = tmp_path / Path(rendered["right"]).name
+    moved.write_bytes(Path(rendered["right"]).read_bytes())
+    record = json.loads(Path(rendered["right"].replace(".png", "-metadata.json")).read_text())
+    record["drive"] = int(record["drive"]) + 2
+    moved.with_name(moved.stem + "-metadata.json").write_text(json.dumps(record))
+    err = run_error(capsys, "track", "--from", rendered["left"], "--pixel", "640", "660", "--range-m", "3",
+                    "--to", str(moved))
+    assert "the rover's motion" in err and "the same site and drive" in err

@@ -69,10 +69,6 @@ def test_hazcam_stereo_within_4m_against_the_true_xyz(runs: list[tuple[dict, dic
     assert np.percentile(pool, 90) <= 0.03
 
 
-@pytest.mark.xfail(strict=True, reason="measured 69.0 % (2026-12-24): the ground nearer than about 0.8 m has "
-                   "disparities of 160-400 px at f B = 519 px x 0.248 m, beyond `vtt terrain`'s default 128 px "
-                   "search (M2020 pairs carry no nearest depth to size it, ground.designate_pair."
-                   "terrain_disparities); 54 % of the pixels past 160 px are missed")
 def test_hazcam_stereo_covers_80_percent_of_the_ground_within_4m(runs: list[tuple[dict, dict]]) -> None:
     """The coverage MER's front Hazcam test asks (tests/ground/test_terrain_hazcam.py)."""
     _, coverage = _pooled(runs)
