@@ -71,15 +71,26 @@ class NccMatch:
 
 def as_float32_image(array: Any, name: str) -> np.ndarray:
     """A 2D finite float32 array from `array` (uint16, float, ...), refusing anything else."""
+    a32, is_float = _float32_2d(array, name)
+    # The float64 mean of finite float32 pixels is finite, a NaN or an infinity makes it NaN or infinite:
+    # one OpenCV reduction instead of numpy's boolean array.
+    if is_float:
+        _check_finite(cv2.mean(a32)[0], name)
+    return a32
+
+
+def _float32_2d(array: Any, name: str) -> tuple[np.ndarray, bool]:
+    """A contiguous 2D float32 array from `array`, and whether it came as floats (which may hold NaN)."""
     a = np.asarray(array)
     if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 1:
         raise TrackingError(f"{name} must be a 2D image (lines, samples), got shape {a.shape}")
-    a32 = np.ascontiguousarray(a if a.dtype == np.float32 else a.astype(np.float32))
-    # The float64 mean of finite float32 pixels is finite, a NaN or an infinity makes it NaN or infinite:
-    # one OpenCV reduction instead of numpy's boolean array.
-    if a.dtype.kind == "f" and not math.isfinite(cv2.mean(a32)[0]):
+    return np.ascontiguousarray(a if a.dtype == np.float32 else a.astype(np.float32)), a.dtype.kind == "f"
+
+
+def _check_finite(mean: float, name: str) -> None:
+    """Refuse an array whose float64 mean (of float32 pixels) says it holds a NaN or an infinity."""
+    if not math.isfinite(mean):
         raise TrackingError(f"{name} has NaN or infinite pixels: NCC needs finite values")
-    return a32
 
 
 def _prepare(image: Any, template: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -100,13 +111,22 @@ def _check_pair(image: np.ndarray, template: np.ndarray) -> float:
     ih, iw = image.shape
     if th > ih or tw > iw:
         raise TrackingError(f"template {th} x {tw} is larger than the search image {ih} x {iw}")
+    mean, flat_var = _mean_if_textured(template)
+    _check_finite(mean, "template")
+    if flat_var is not None:
+        raise TrackingError(
+            f"template ({th} x {tw}) is flat (variance {flat_var:.3g}): nothing to track; pick a textured target")
+    return mean
+
+
+def _mean_if_textured(template: np.ndarray) -> tuple[float, float | None]:
+    """The float32 template's mean, and its variance when it is flat (None when it has texture)."""
     lo, hi, _, _ = cv2.minMaxLoc(template)
     mean, std = cv2.meanStdDev(template)
     var = float(std[0, 0]) ** 2
     if hi == lo or var <= _FLAT_REL_VAR * max(lo * lo, hi * hi):
-        raise TrackingError(
-            f"template ({th} x {tw}) is flat (variance {var:.3g}): nothing to track; pick a textured target")
-    return float(mean[0, 0])
+        return float(mean[0, 0]), var
+    return float(mean[0, 0]), None
 
 
 # ----- score maps --------------------------------------------------------------------------------
@@ -184,24 +204,30 @@ def subpixel_offset(scores: np.ndarray, iy: int, ix: int) -> tuple[float, float]
     in_y = 0 < iy < h - 1
     if in_x and in_y:
         # Python floats: on nine numbers, numpy's per-call cost is most of the time.
-        (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = scores[iy - 1:iy + 2, ix - 1:ix + 2].tolist()
-        col0, col1, col2 = n00 + n10 + n20, n01 + n11 + n21, n02 + n12 + n22
-        row0, row1, row2 = n00 + n01 + n02, n10 + n11 + n12, n20 + n21 + n22
-        # Least-squares f = a + b x + c y + d x^2 + e x y + g y^2 on the 3 x 3 grid x, y in {-1, 0, 1}.
-        b = (col2 - col0) / 6.0
-        c = (row2 - row0) / 6.0
-        d = (col2 + col0 - 2.0 * col1) / 6.0
-        g = (row2 + row0 - 2.0 * row1) / 6.0
-        e = (n22 + n00 - n02 - n20) / 4.0
-        det = 4.0 * d * g - e * e
-        if d < 0.0 and det > 0.0:
-            dx = (-2.0 * g * b + e * c) / det
-            dy = (-2.0 * d * c + e * b) / det
-            if abs(dx) <= 1.0 and abs(dy) <= 1.0:
-                return min(max(dx, -0.5), 0.5), min(max(dy, -0.5), 0.5)
+        return _subpixel_inside(scores[iy - 1:iy + 2, ix - 1:ix + 2].tolist())
     dx = _parabola(scores[iy, ix - 1], scores[iy, ix], scores[iy, ix + 1]) if in_x else 0.0
     dy = _parabola(scores[iy - 1, ix], scores[iy, ix], scores[iy + 1, ix]) if in_y else 0.0
     return dx, dy
+
+
+def _subpixel_inside(block: list[list[float]]) -> tuple[float, float]:
+    """`subpixel_offset` of a peak inside the map, from its 3 x 3 scores (rows of Python floats)."""
+    (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = block
+    col0, col1, col2 = n00 + n10 + n20, n01 + n11 + n21, n02 + n12 + n22
+    row0, row1, row2 = n00 + n01 + n02, n10 + n11 + n12, n20 + n21 + n22
+    # Least-squares f = a + b x + c y + d x^2 + e x y + g y^2 on the 3 x 3 grid x, y in {-1, 0, 1}.
+    b = (col2 - col0) / 6.0
+    c = (row2 - row0) / 6.0
+    d = (col2 + col0 - 2.0 * col1) / 6.0
+    g = (row2 + row0 - 2.0 * row1) / 6.0
+    e = (n22 + n00 - n02 - n20) / 4.0
+    det = 4.0 * d * g - e * e
+    if d < 0.0 and det > 0.0:
+        dx = (-2.0 * g * b + e * c) / det
+        dy = (-2.0 * d * c + e * b) / det
+        if abs(dx) <= 1.0 and abs(dy) <= 1.0:
+            return min(max(dx, -0.5), 0.5), min(max(dy, -0.5), 0.5)
+    return _parabola(n10, n11, n12), _parabola(n01, n11, n21)
 
 
 def _parabola(left: float, centre: float, right: float) -> float:
@@ -230,7 +256,7 @@ def _second_best_in_place(scores: np.ndarray, iy: int, ix: int, exclusion_radius
     """`second_best` on a map the caller no longer needs (its excluded square is overwritten)."""
     scores[max(0, iy - exclusion_radius_px):iy + exclusion_radius_px + 1,
            max(0, ix - exclusion_radius_px):ix + exclusion_radius_px + 1] = -np.inf
-    best = float(scores.max())
+    best = float(cv2.minMaxLoc(scores)[1])  # the map is float32 and has no NaN: numpy's max, at less cost
     return best if best != -np.inf else -1.0
 
 
@@ -246,16 +272,18 @@ def _match_from_map(scores: np.ndarray, template_shape: tuple[int, int], *, offs
     """The match at the map's best window (`peak` = its (line, sample) when the caller has it)."""
     th, tw = template_shape
     iy, ix = _argmax2(scores) if peak is None else peak
-    dx, dy = subpixel_offset(scores, iy, ix)
     if second_score is None:
         second_score = second_best(scores, iy, ix, max(th, tw) // 2)
     h, w = scores.shape
     if 0 < iy < h - 1 and 0 < ix < w - 1:
-        # the eight neighbours' mean as Python floats (numpy's per-call cost dominates on nine numbers)
+        # the subpixel fit and the eight neighbours' mean from one read of the 3 x 3 scores as Python
+        # floats (numpy's per-call cost dominates on nine numbers)
         block = scores[iy - 1:iy + 2, ix - 1:ix + 2].tolist()
+        dx, dy = _subpixel_inside(block)
         score = block[1][1]
         sharpness = score - (sum(block[0]) + sum(block[1]) + sum(block[2]) - score) / 8.0
     else:
+        dx, dy = subpixel_offset(scores, iy, ix)
         score, sharpness = float(scores[iy, ix]), _sharpness(scores, iy, ix)
     return NccMatch(float(offset_xy[0] + ix + dx + 0.5 * (tw - 1)), float(offset_xy[1] + iy + dy + 0.5 * (th - 1)),
                     score, float(second_score), sharpness, int(scores.size if n_positions is None else n_positions))
@@ -308,9 +336,7 @@ def _coarse_pass(img: np.ndarray, tpl: np.ndarray, f: int) -> _Coarse | None:
     # down-sampled image's mean is the image's (to its last partial blocks) at a quarter of the pixels.
     offset = np.float32(cv2.mean(ci)[0])
     ci -= offset
-    try:
-        _check_pair(ci, ct)
-    except TrackingError:
+    if _mean_if_textured(ct)[1] is not None:
         return None
     scores, cy, cx = _cv_scores_peak(ci, ct)
     cdx, cdy = subpixel_offset(scores, cy, cx)
@@ -328,7 +354,8 @@ def ncc_coarse_to_fine(image: Any, template: Any, *, coarse_factor: int = 2, fin
     map; the subpixel fit uses the full-res scores around it. `second_score` comes from the coarse map.
     """
     img = as_float32_image(image, "image")
-    tpl = as_float32_image(template, "template")
+    # the template's finite check is on the mean `_check_pair` takes anyway (one reduction fewer a call)
+    tpl, _ = _float32_2d(template, "template")
     tpl = tpl - np.float32(_check_pair(img, tpl))
     f = int(coarse_factor)
     r = int(fine_radius_px)
