@@ -344,20 +344,47 @@ def _ransac_rigid_fit(a: np.ndarray, b: np.ndarray, tol: np.ndarray, var_m2: np.
     """(T mapping points `a` (n, 3) onto `b`, inliers (n,) bool): RANSAC over 3-point fits, each point an
     inlier within its `tol` (m), then three refits on the inliers weighted by 1 / `var_m2` (their stereo
     variances). The last fit is returned with its inliers (too few inliers: the caller refuses it)."""
-    best = np.zeros(len(a), dtype=bool)
+    best = _ransac_inliers(a, b, tol, iterations, rng)
     T = Pose.identity()
-    for _ in range(iterations):
-        idx = rng.choice(len(a), size=3, replace=False)
-        R, t = _rigid_fit_rt(a[idx], b[idx])
-        inl = np.linalg.norm(a @ R.T + t - b, axis=1) <= tol  # as Pose(R, t).apply(a) - b
-        if inl.sum() > best.sum():
-            best = inl
     for _ in range(3):  # refine on the inliers, weighted by the stereo errors
         if best.sum() < 3:
             break
         T = rigid_fit(a[best], b[best], 1.0 / var_m2[best])
         best = np.linalg.norm(T.apply(a) - b, axis=1) <= tol
     return T, best
+
+
+def _ransac_inliers(a: np.ndarray, b: np.ndarray, tol: np.ndarray, iterations: int,
+                    rng: np.random.Generator) -> np.ndarray:
+    """RANSAC's best inliers (n,) bool: the first of `iterations` 3-point fits with the most points of
+    `a` within `tol` of `b` (none: all False). The fits are stacked, not looped: numpy's stacked matmul,
+    SVD and det run the same BLAS and LAPACK calls on each 3 x 3, so each fit is the one-at-a-time fit."""
+    n = len(a)
+    draws = np.array([rng.choice(n, size=3, replace=False) for _ in range(iterations)]).reshape(-1, 3)
+    R, t = _rigid_fits_3pt(a[draws], b[draws])
+    # as Pose(R, t).apply(a) - b for each fit: (iterations, n) distances
+    inl = np.linalg.norm(np.matmul(a, np.swapaxes(R, 1, 2)) + t[:, None, :] - b, axis=2) <= tol
+    counts = inl.sum(axis=1)
+    if len(counts) == 0 or counts.max() == 0:
+        return np.zeros(n, dtype=bool)
+    return inl[int(np.argmax(counts))]
+
+
+def _rigid_fits_3pt(p_from: np.ndarray, p_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_rigid_fit_rt` (equal weights) of k stacked 3-point sets (k, 3, 3): rotations (k, 3, 3) and
+    translations (k, 3), each operation the one the single fit makes, in its order."""
+    ww = np.ones(3) / 3.0
+    ca = np.matmul(ww, p_from)  # (k, 3)
+    cb = np.matmul(ww, p_to)
+    H = np.matmul(np.swapaxes((p_from - ca[:, None, :]) * ww[:, None], 1, 2), p_to - cb[:, None, :])
+    u, _, vt = np.linalg.svd(H)
+    vt_t, u_t = np.swapaxes(vt, 1, 2), np.swapaxes(u, 1, 2)
+    sign = np.sign(np.linalg.det(np.matmul(vt_t, u_t)))
+    D = np.zeros_like(H)
+    D[:, 0, 0] = D[:, 1, 1] = 1.0
+    D[:, 2, 2] = np.where(sign == 0.0, 1.0, sign)
+    R = np.matmul(np.matmul(vt_t, D), u_t)
+    return R, cb - np.matmul(R, ca[:, :, None])[:, :, 0]
 
 
 def straight_drive_errors(scene: Any, rig: Any, *, steps: int = 3, step_m: float = 0.5,
