@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from tracker.dense_stereo import to_matching_scale
 from tracker.frames import Pose
 from tracker.sim.error_sources import ErrorSources
 from tracker.sim.rig import SimRig, rover_error_kwargs
@@ -102,3 +103,41 @@ def test_every_shipped_scene_reports_the_image_estimators_under_errors(capsys) -
         assert args.func(args) == 0
         errors = json.loads(capsys.readouterr().out)["errors"]
         assert errors["visual_odometry"] == "images" and errors["autonav_map"] == "stereo", name
+
+
+def _copied(renderer):
+    import copy
+
+    return copy.copy(renderer)
+
+
+def test_a_pair_developed_after_the_sun_moved_is_the_pair_of_its_take(default_scene, default_renderer) -> None:
+    T = default_scene.settle(0.0, 0.0, 0.0)
+    at_once = ImageVisualOdometry(SimRig.build(default_scene, 3, renderer=_copied(default_renderer))).capture(T)
+    rig = SimRig.build(default_scene, 3, renderer=_copied(default_renderer))
+    vo = ImageVisualOdometry(rig)
+    shot = vo.take(T)
+    lst = default_scene.sun.local_solar_time_h
+    rig.renderer.set_local_solar_time((12.0 if lst is None else lst) + 1.5)
+    rays_before = rig.renderer.rays_cast
+    later = vo.develop(shot)
+    assert rig.renderer.scene.sun is not shot.sun  # the renderer keeps the new light
+    assert np.array_equal(later.left_u8, at_once.left_u8) and np.array_equal(later.right_u8, at_once.right_u8)
+    assert np.array_equal(later.points_rover_m, at_once.points_rover_m)
+    assert rig.renderer.rays_cast - rays_before == 2 * later.left_u8.size  # counted on the renderer
+    # and the light mattered: the same draw in the renderer's new light is another image
+    p = vo.params
+    cam = rig.true_mast.cameras(shot.az_true_rad, shot.el_true_rad)[0].downsampled(p.downsample)
+    now = rig.renderer.render_camera(T, cam, shot.az_true_rad, shot.el_true_rad, image_index=shot.image_index,
+                                     eye=0, ifov_rad=p.downsample / rig.true_mast.focal_px)
+    assert not np.array_equal(to_matching_scale(now), later.left_u8)
+
+
+def test_vo_renders_no_pair_for_a_step_it_refuses(default_scene, default_renderer) -> None:
+    rig = SimRig.build(default_scene, 1, renderer=_copied(default_renderer))
+    vo = ImageVisualOdometry(rig)
+    rover = RoverSim.from_scene(default_scene, seed=1, estimator="visual", visual_odometry=vo)
+    before = rig.renderer.rays_cast
+    rec = rover.drive_straight(1.0)
+    assert "motion too large to track" in rec.visual_odometry_reason
+    assert rig.renderer.rays_cast == before

@@ -19,6 +19,7 @@ tolerances of `VisodomParams` (each says why).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,6 +100,19 @@ class VoPair:
     sigma_m: np.ndarray  # (n,) 1-sigma range error
 
 
+@dataclass(frozen=True, eq=False)
+class VoShot:
+    """A VO pair taken but not yet developed: everything that fixes its images at the moment it is taken
+    (the true pose and head angles after the PMA's move, the noise draw, the sun), so that rendering it
+    later, or never when no update needs it, leaves every result as rendering it at once would."""
+
+    T_site_rover_true: Pose
+    az_true_rad: float
+    el_true_rad: float
+    image_index: int
+    sun: Any  # tracker.sim.scene.Sun at the moment it was taken
+
+
 @dataclass(frozen=True)
 class VoResult:
     """What one update did: the estimate (None when failed), the reason, and its counts."""
@@ -175,7 +189,7 @@ class ImageVisualOdometry:
     def __init__(self, rig: Any, params: VisodomParams | None = None) -> None:
         self.rig = rig
         self.params = params if params is not None else VisodomParams()
-        self._prev: VoPair | None = None
+        self._prev: VoPair | VoShot | None = None
         self._captures = 0
         self.last_failure = ""
         self.last_result: VoResult | None = None
@@ -187,22 +201,29 @@ class ImageVisualOdometry:
     # ----- imaging --------------------------------------------------------------------------
     def capture(self, T_site_rover_true: Pose) -> VoPair:
         """Render the VO pair at the true pose and range its features (flight models)."""
+        return self.develop(self.take(T_site_rover_true))
+
+    def take(self, T_site_rover_true: Pose) -> VoShot:
+        """Point the head for a VO pair at the true pose and fix its noise draw and light, rendering
+        nothing yet (`develop` renders it)."""
+        p = self.params
+        az, el = self.rig.pointing.move(np.radians(p.az_deg), np.radians(p.el_deg))
+        shot = VoShot(T_site_rover_true, float(az), float(el), 900000 + self._captures, self.rig.renderer.scene.sun)
+        self._captures += 1
+        return shot
+
+    def develop(self, shot: VoShot) -> VoPair:
+        """Render a taken pair (in the light it was taken in) and range its features (flight models)."""
         p = self.params
         az_cmd, el_cmd = np.radians(p.az_deg), np.radians(p.el_deg)
-        az, el = self.rig.pointing.move(az_cmd, el_cmd)
-        true_cams = self.rig.true_mast.cameras(az, el)
+        true_cams = self.rig.true_mast.cameras(shot.az_true_rad, shot.el_true_rad)
         flight = [c.downsampled(p.downsample) for c in self.rig.flight_mast.cameras(az_cmd, el_cmd)]
         ifov = float(p.downsample) / float(self.rig.true_mast.focal_px)
-        imgs = []
-        for eye in (0, 1):
-            cam = true_cams[eye].downsampled(p.downsample)
-            raw = self.rig.renderer.render_camera(T_site_rover_true, cam, az, el, image_index=900000 + self._captures,
-                                                  eye=eye, ifov_rad=ifov)
-            imgs.append(to_matching_scale(raw))
-        self._captures += 1
+        imgs = [to_matching_scale(_render_lit(self.rig.renderer, shot, true_cams[eye].downsampled(p.downsample),
+                                              eye, ifov)) for eye in (0, 1)]
         xy = self._detect(imgs[0])
         pts, sig, keep = self._range(imgs[0], imgs[1], flight[0], flight[1], xy)
-        return VoPair(imgs[0], imgs[1], flight[0], flight[1], T_site_rover_true, xy[keep], pts[keep], sig[keep])
+        return VoPair(imgs[0], imgs[1], flight[0], flight[1], shot.T_site_rover_true, xy[keep], pts[keep], sig[keep])
 
     def _detect(self, left_u8: np.ndarray) -> np.ndarray:
         p = self.params
@@ -291,18 +312,22 @@ class ImageVisualOdometry:
         p = self.params
         prev = self._prev if self._prev is not None and _same_pose(self._prev.T_site_rover_true, T_start) else None
         if prev is None:
-            prev = self.capture(T_start)
-        new = self.capture(T_end)
-        self._prev = new
+            prev = self.take(T_start)
+        shot = self.take(T_end)
+        self._prev = shot
+        # the motion limits need no image: a pair is developed only when an update uses it
         step_m = float(np.linalg.norm(prior_delta.translation_m))
         turn_deg = float(np.degrees(np.arccos(np.clip(0.5 * (np.trace(prior_delta.rotation) - 1.0), -1.0, 1.0))))
         if step_m > p.max_translation_m or turn_deg > p.max_rotation_deg:
             return VoResult(None, f"motion too large to track: {step_m:.2f} m / {turn_deg:.1f} deg between pairs "
                                   f"(limits {p.max_translation_m:.2f} m / {p.max_rotation_deg:.0f} deg)")
+        if isinstance(prev, VoShot):
+            prev = self.develop(prev)
         n_feat = len(prev.features_xy)
         if n_feat < p.min_features:
             return VoResult(None, f"too few features: {n_feat} ranged in the previous pair (minimum {p.min_features})",
                             n_features=n_feat)
+        new = self._prev = self.develop(shot)
         # predicted pixels: the prior motion moves the points into the new rover frame
         pred_rover = prior_delta.inverse().apply(prev.points_rover_m)
         guess, _ = new.left_cam.project(pred_rover, allow_behind=True)
@@ -337,6 +362,21 @@ class ImageVisualOdometry:
                                   f"(minimum {p.min_inliers} and {p.min_inlier_fraction:.0%})",
                             n_features=n_feat, n_tracked=n_trk, n_inliers=n_in)
         return VoResult(T, "ok", n_features=n_feat, n_tracked=n_trk, n_inliers=n_in)
+
+
+def _render_lit(renderer: Any, shot: VoShot, camera: CameraModel, eye: int, ifov_rad: float) -> np.ndarray:
+    """One eye of a taken pair, through a copy of the renderer lit as at the take when the sun has moved
+    since (the copy shares the BVH and textures; its rays are counted on the renderer)."""
+    lit = renderer
+    if renderer.scene.sun is not shot.sun:
+        lit = copy.copy(renderer)
+        lit.set_sun(shot.sun)
+    before = lit.rays_cast
+    image: np.ndarray = lit.render_camera(shot.T_site_rover_true, camera, shot.az_true_rad, shot.el_true_rad,
+                                          image_index=shot.image_index, eye=eye, ifov_rad=ifov_rad)
+    if lit is not renderer:
+        renderer.rays_cast += lit.rays_cast - before
+    return image
 
 
 def _ransac_rigid_fit(a: np.ndarray, b: np.ndarray, tol: np.ndarray, var_m2: np.ndarray, iterations: int,
