@@ -16,7 +16,6 @@ import numpy as np
 
 from sequencer.evaluation.bench_table import interleaved_ms
 from sequencer.evaluation.vtt_bench import benchmark_update
-from tracker.sim.render import benchmark_render
 from tracker.support.cli_output import emit, json_option
 
 SUBFRAME_PX = 161
@@ -139,6 +138,14 @@ def _paper_figures() -> dict[str, Any]:
             "paper_point_stereo_s": list(PAPER_POINT_STEREO_S),
             "paper_vtt_update_s": list(PAPER_VTT_UPDATE_S),
             "paper_processor": "20 MHz RAD6000 (MER)"}
+
+
+def benchmark_render(**kwargs: Any) -> dict[str, Any]:
+    """`tracker.sim.render.benchmark_render`, imported when the bench renders: the renderer pulls in
+    trimesh and scipy, which every other `vtt` command's start-up then does without."""
+    from tracker.sim.render import benchmark_render as timed_renders
+
+    return dict(timed_renders(**kwargs))
 
 
 def run_bench(repeats: int = 20, *, render: bool = True, dry_run: bool = True, campaign: bool = False,

@@ -9,11 +9,14 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from tracker.sim.terrain import Terrain
+
+if TYPE_CHECKING:  # trimesh (and the scipy it pulls in) loads only where a mesh is built
+    import trimesh
 
 _SINK_M = 0.01
 
@@ -60,6 +63,8 @@ class Rock:
         return self.center_site_m - np.array([0.0, 0.0, 0.5 * self.height_m])
 
     def mesh(self) -> trimesh.Trimesh:
+        import trimesh
+
         return trimesh.Trimesh(self.vertices_site_m, self.faces, process=False)
 
 
@@ -67,6 +72,8 @@ class Rock:
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     """The unit icosphere's (vertices, faces), read-only: built once per subdivision level, as every
     rock starts from it (building it took about half of a scene's load time, 1000 rocks)."""
+    import trimesh
+
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
     v = np.asarray(sphere.vertices, dtype=float).copy()
     f = np.asarray(sphere.faces, dtype=np.int64).copy()

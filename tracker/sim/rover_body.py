@@ -8,13 +8,16 @@ camera centres so it never blocks their view forward.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from tracker.frames import Pose
 from tracker.mast import NavcamMast
 from tracker.sim.terrain import Terrain
+
+if TYPE_CHECKING:  # trimesh (and the scipy it pulls in) loads only where a mesh is built
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,8 @@ class RoverBody:
 
     def mesh_static(self, mast: NavcamMast) -> trimesh.Trimesh:
         """The parts that do not move with the PMA (rover frame): deck, solar panels, wheels, mast post."""
+        import trimesh
+
         parts: list[trimesh.Trimesh] = []
         for box in (self.deck_m, self.panels_m):
             x0, x1, y0, y1, z0, z1 = box
@@ -95,6 +100,8 @@ class RoverBody:
     @staticmethod
     def head_box_head_frame(mast: NavcamMast) -> trimesh.Trimesh:
         """The camera bar in the head frame (origin at the elevation pivot), behind the camera centres."""
+        import trimesh
+
         head = trimesh.creation.box(extents=(0.08, 0.30, 0.08))
         head.apply_translation((mast.camera_forward_m - 0.07, 0.0, mast.camera_down_m + 0.01))
         return head
@@ -105,6 +112,8 @@ class RoverBody:
 
         static : `mesh_static(mast)` when the caller keeps it (it does not depend on the pointing)
         """
+        import trimesh
+
         body = static if static is not None else self.mesh_static(mast)
         head = self.head_box_head_frame(mast)
         v_head = np.asarray(head.vertices) @ mast.head_rotation(az_rad, el_rad).T + mast.pivot_rover_m()

@@ -12,10 +12,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import trimesh
 
 from tracker.daylight import NET_FLUX_ZENITH0_TABLE, OPTICAL_DEPTH
 from tracker.errors import SceneError
@@ -27,6 +26,9 @@ from tracker.sim.rocks import Corridor, KeepOut, Rock, RockScatter, make_rock, p
 from tracker.sim.rover_body import RoverBody
 from tracker.sim.terrain import Terrain, TerrainSpec
 from tracker.support.safe_yaml import YamlRefusedError, load_yaml_file
+
+if TYPE_CHECKING:  # trimesh (and the scipy it pulls in) loads only where a mesh is built
+    import trimesh
 
 GENERIC_ROVER = "generic"
 #: a scene's `rover:` -> (the INSTRUMENT_HOST_ID its products are labelled with, its flight Navcam mast).
@@ -216,6 +218,8 @@ class Scene:
 
     @functools.cached_property
     def _mesh_and_ids(self) -> tuple[trimesh.Trimesh, np.ndarray]:
+        import trimesh
+
         v_t, f_t = self.terrain.mesh_arrays()
         verts = [v_t, self.target.rock.vertices_site_m]
         faces = [f_t, self.target.rock.faces + len(v_t)]
