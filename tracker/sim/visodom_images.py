@@ -181,7 +181,8 @@ class ImageVisualOdometry:
 
     Each update ranges the previous pair's features, tracks them into the new pair (the search starts
     where the wheel-odometry motion predicts them), ranges them again and fits the rigid motion of the
-    rover with RANSAC. The new pair is kept for the next update (one render per update).
+    rover with RANSAC. The new pair is kept for the next update; a pair is rendered only when an update
+    uses it (a step too large for VO renders none).
     """
 
     name = "visual"
