@@ -19,6 +19,7 @@ tolerances of `VisodomParams` (each says why).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,6 +100,19 @@ class VoPair:
     sigma_m: np.ndarray  # (n,) 1-sigma range error
 
 
+@dataclass(frozen=True, eq=False)
+class VoShot:
+    """A VO pair taken but not yet developed: everything that fixes its images at the moment it is taken
+    (the true pose and head angles after the PMA's move, the noise draw, the sun), so that rendering it
+    later, or never when no update needs it, leaves every result as rendering it at once would."""
+
+    T_site_rover_true: Pose
+    az_true_rad: float
+    el_true_rad: float
+    image_index: int
+    sun: Any  # tracker.sim.scene.Sun at the moment it was taken
+
+
 @dataclass(frozen=True)
 class VoResult:
     """What one update did: the estimate (None when failed), the reason, and its counts."""
@@ -167,7 +181,8 @@ class ImageVisualOdometry:
 
     Each update ranges the previous pair's features, tracks them into the new pair (the search starts
     where the wheel-odometry motion predicts them), ranges them again and fits the rigid motion of the
-    rover with RANSAC. The new pair is kept for the next update (one render per update).
+    rover with RANSAC. The new pair is kept for the next update; a pair is rendered only when an update
+    uses it (a step too large for VO renders none).
     """
 
     name = "visual"
@@ -175,7 +190,7 @@ class ImageVisualOdometry:
     def __init__(self, rig: Any, params: VisodomParams | None = None) -> None:
         self.rig = rig
         self.params = params if params is not None else VisodomParams()
-        self._prev: VoPair | None = None
+        self._prev: VoPair | VoShot | None = None
         self._captures = 0
         self.last_failure = ""
         self.last_result: VoResult | None = None
@@ -187,22 +202,29 @@ class ImageVisualOdometry:
     # ----- imaging --------------------------------------------------------------------------
     def capture(self, T_site_rover_true: Pose) -> VoPair:
         """Render the VO pair at the true pose and range its features (flight models)."""
+        return self.develop(self.take(T_site_rover_true))
+
+    def take(self, T_site_rover_true: Pose) -> VoShot:
+        """Point the head for a VO pair at the true pose and fix its noise draw and light, rendering
+        nothing yet (`develop` renders it)."""
+        p = self.params
+        az, el = self.rig.pointing.move(np.radians(p.az_deg), np.radians(p.el_deg))
+        shot = VoShot(T_site_rover_true, float(az), float(el), 900000 + self._captures, self.rig.renderer.scene.sun)
+        self._captures += 1
+        return shot
+
+    def develop(self, shot: VoShot) -> VoPair:
+        """Render a taken pair (in the light it was taken in) and range its features (flight models)."""
         p = self.params
         az_cmd, el_cmd = np.radians(p.az_deg), np.radians(p.el_deg)
-        az, el = self.rig.pointing.move(az_cmd, el_cmd)
-        true_cams = self.rig.true_mast.cameras(az, el)
+        true_cams = self.rig.true_mast.cameras(shot.az_true_rad, shot.el_true_rad)
         flight = [c.downsampled(p.downsample) for c in self.rig.flight_mast.cameras(az_cmd, el_cmd)]
         ifov = float(p.downsample) / float(self.rig.true_mast.focal_px)
-        imgs = []
-        for eye in (0, 1):
-            cam = true_cams[eye].downsampled(p.downsample)
-            raw = self.rig.renderer.render_camera(T_site_rover_true, cam, az, el, image_index=900000 + self._captures,
-                                                  eye=eye, ifov_rad=ifov)
-            imgs.append(to_matching_scale(raw))
-        self._captures += 1
+        imgs = [to_matching_scale(_render_lit(self.rig.renderer, shot, true_cams[eye].downsampled(p.downsample),
+                                              eye, ifov)) for eye in (0, 1)]
         xy = self._detect(imgs[0])
         pts, sig, keep = self._range(imgs[0], imgs[1], flight[0], flight[1], xy)
-        return VoPair(imgs[0], imgs[1], flight[0], flight[1], T_site_rover_true, xy[keep], pts[keep], sig[keep])
+        return VoPair(imgs[0], imgs[1], flight[0], flight[1], shot.T_site_rover_true, xy[keep], pts[keep], sig[keep])
 
     def _detect(self, left_u8: np.ndarray) -> np.ndarray:
         p = self.params
@@ -291,18 +313,22 @@ class ImageVisualOdometry:
         p = self.params
         prev = self._prev if self._prev is not None and _same_pose(self._prev.T_site_rover_true, T_start) else None
         if prev is None:
-            prev = self.capture(T_start)
-        new = self.capture(T_end)
-        self._prev = new
+            prev = self.take(T_start)
+        shot = self.take(T_end)
+        self._prev = shot
+        # the motion limits need no image: a pair is developed only when an update uses it
         step_m = float(np.linalg.norm(prior_delta.translation_m))
         turn_deg = float(np.degrees(np.arccos(np.clip(0.5 * (np.trace(prior_delta.rotation) - 1.0), -1.0, 1.0))))
         if step_m > p.max_translation_m or turn_deg > p.max_rotation_deg:
             return VoResult(None, f"motion too large to track: {step_m:.2f} m / {turn_deg:.1f} deg between pairs "
                                   f"(limits {p.max_translation_m:.2f} m / {p.max_rotation_deg:.0f} deg)")
+        if isinstance(prev, VoShot):
+            prev = self.develop(prev)
         n_feat = len(prev.features_xy)
         if n_feat < p.min_features:
             return VoResult(None, f"too few features: {n_feat} ranged in the previous pair (minimum {p.min_features})",
                             n_features=n_feat)
+        new = self._prev = self.develop(shot)
         # predicted pixels: the prior motion moves the points into the new rover frame
         pred_rover = prior_delta.inverse().apply(prev.points_rover_m)
         guess, _ = new.left_cam.project(pred_rover, allow_behind=True)
@@ -339,25 +365,67 @@ class ImageVisualOdometry:
         return VoResult(T, "ok", n_features=n_feat, n_tracked=n_trk, n_inliers=n_in)
 
 
+def _render_lit(renderer: Any, shot: VoShot, camera: CameraModel, eye: int, ifov_rad: float) -> np.ndarray:
+    """One eye of a taken pair, through a copy of the renderer lit as at the take when the sun has moved
+    since (the copy shares the BVH and textures; its rays are counted on the renderer)."""
+    lit = renderer
+    if renderer.scene.sun is not shot.sun:
+        lit = copy.copy(renderer)
+        lit.set_sun(shot.sun)
+    before = lit.rays_cast
+    image: np.ndarray = lit.render_camera(shot.T_site_rover_true, camera, shot.az_true_rad, shot.el_true_rad,
+                                          image_index=shot.image_index, eye=eye, ifov_rad=ifov_rad)
+    if lit is not renderer:
+        renderer.rays_cast += lit.rays_cast - before
+    return image
+
+
 def _ransac_rigid_fit(a: np.ndarray, b: np.ndarray, tol: np.ndarray, var_m2: np.ndarray, iterations: int,
                       rng: np.random.Generator) -> tuple[Pose, np.ndarray]:
     """(T mapping points `a` (n, 3) onto `b`, inliers (n,) bool): RANSAC over 3-point fits, each point an
     inlier within its `tol` (m), then three refits on the inliers weighted by 1 / `var_m2` (their stereo
     variances). The last fit is returned with its inliers (too few inliers: the caller refuses it)."""
-    best = np.zeros(len(a), dtype=bool)
+    best = _ransac_inliers(a, b, tol, iterations, rng)
     T = Pose.identity()
-    for _ in range(iterations):
-        idx = rng.choice(len(a), size=3, replace=False)
-        R, t = _rigid_fit_rt(a[idx], b[idx])
-        inl = np.linalg.norm(a @ R.T + t - b, axis=1) <= tol  # as Pose(R, t).apply(a) - b
-        if inl.sum() > best.sum():
-            best = inl
     for _ in range(3):  # refine on the inliers, weighted by the stereo errors
         if best.sum() < 3:
             break
         T = rigid_fit(a[best], b[best], 1.0 / var_m2[best])
         best = np.linalg.norm(T.apply(a) - b, axis=1) <= tol
     return T, best
+
+
+def _ransac_inliers(a: np.ndarray, b: np.ndarray, tol: np.ndarray, iterations: int,
+                    rng: np.random.Generator) -> np.ndarray:
+    """RANSAC's best inliers (n,) bool: the first of `iterations` 3-point fits with the most points of
+    `a` within `tol` of `b` (none: all False). The fits are stacked, not looped: numpy's stacked matmul,
+    SVD and det run the same BLAS and LAPACK calls on each 3 x 3, so each fit is the one-at-a-time fit."""
+    n = len(a)
+    draws = np.array([rng.choice(n, size=3, replace=False) for _ in range(iterations)]).reshape(-1, 3)
+    R, t = _rigid_fits_3pt(a[draws], b[draws])
+    # as Pose(R, t).apply(a) - b for each fit: (iterations, n) distances
+    inl = np.linalg.norm(np.matmul(a, np.swapaxes(R, 1, 2)) + t[:, None, :] - b, axis=2) <= tol
+    counts = inl.sum(axis=1)
+    if len(counts) == 0 or counts.max() == 0:
+        return np.zeros(n, dtype=bool)
+    return inl[int(np.argmax(counts))]
+
+
+def _rigid_fits_3pt(p_from: np.ndarray, p_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_rigid_fit_rt` (equal weights) of k stacked 3-point sets (k, 3, 3): rotations (k, 3, 3) and
+    translations (k, 3), each operation the one the single fit makes, in its order."""
+    ww = np.ones(3) / 3.0
+    ca = np.matmul(ww, p_from)  # (k, 3)
+    cb = np.matmul(ww, p_to)
+    H = np.matmul(np.swapaxes((p_from - ca[:, None, :]) * ww[:, None], 1, 2), p_to - cb[:, None, :])
+    u, _, vt = np.linalg.svd(H)
+    vt_t, u_t = np.swapaxes(vt, 1, 2), np.swapaxes(u, 1, 2)
+    sign = np.sign(np.linalg.det(np.matmul(vt_t, u_t)))
+    D = np.zeros_like(H)
+    D[:, 0, 0] = D[:, 1, 1] = 1.0
+    D[:, 2, 2] = np.where(sign == 0.0, 1.0, sign)
+    R = np.matmul(np.matmul(vt_t, D), u_t)
+    return R, cb - np.matmul(R, ca[:, :, None])[:, :, 0]
 
 
 def straight_drive_errors(scene: Any, rig: Any, *, steps: int = 3, step_m: float = 0.5,
