@@ -23,11 +23,13 @@ PICKS = {camera: [(float(x), float(y)) for y in rows for x in (340, 640, 940)]
 
 #: measured on seed 0 (2026-12-24): the Navcam 9 of 9 designated, all within 3 sigma (0.5-1.4 cm at 2.7-4.1 m);
 #: the Hazcam 4 of 9 (the rest score 0.62-0.68 < 0.70) and 2 of those 4 within 3 sigma (at 0.72-0.78 m the
-#: errors are 1.2-1.3 cm against a stated 3 sigma of 0.8-1.2 cm). Opportunity's Hazcam pair, rendered and
-#: designated the same way, keeps 36 of 40 (tests/ground/test_designate_hazcam.py); what makes the
-#: Perseverance pair worse (its derived model, the 4 x 4 binned pixels, the wider field) was not found
+#: errors are 1.2-1.3 cm against a stated 3 sigma of 0.8-1.2 cm). The cause is the 24.8 cm baseline at
+#: these ranges: the two views of the ground differ by a baseline of 0.18-0.35 of the range, so a 21 px
+#: template of the 4 x 4 binned image (84 detector pixels) decorrelates and its shear biases the match
+#: beyond the stated covariance. The same pair rendered with MER's 10 cm baseline (a scratch run patching
+#: `M2020Pair.baseline_m` and the pair spec's band) designates 9 of 9, all within 3 sigma (0.1-1.4 cm)
 HAZCAM_SHORTFALL = pytest.mark.xfail(strict=True, reason="Perseverance front Hazcam designations: 4 of 9 "
-                                     "made, 2 of them within 3 sigma (see HAZCAM_SHORTFALL's comment)")
+                                     "made, 2 of them within 3 sigma: the 24.8 cm baseline at 0.7-1.4 m (see the comment above)")
 
 
 @pytest.fixture(scope="module", params=["navcam", "front-hazcam"])
