@@ -40,6 +40,13 @@ def pair(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactor
     return request.param, rendered
 
 
+def _show(request: pytest.FixtureRequest, capsys: pytest.CaptureFixture[str], text: str) -> None:
+    """Print the measured figures past capsys when pytest runs with -s."""
+    if request.config.getoption("capture") == "no":
+        with capsys.disabled():
+            print("\n" + text)
+
+
 def _products(rendered: dict) -> tuple[str, str]:
     return rendered["left"], rendered["right"]
 
@@ -69,8 +76,7 @@ def test_stereo_designations_lie_within_their_3_sigma_of_the_truth(pair: tuple[s
         lines.append(f"{camera} ({x:g}, {y:g}): range {d['range_m']:.3f} +/- {d['range_3sigma_m']:.3f} m, "
               f"error {100 * np.linalg.norm(err):.1f} cm, {mahalanobis:.2f} sigma")
         inside += mahalanobis <= 3.0
-    with capsys.disabled():
-        print("\n" + "\n".join(lines))
+    _show(request, capsys, "\n".join(lines))
     assert made >= 7, f"{made} of {len(PICKS[camera])} picks designated"
     assert inside >= made - 1, f"{inside} of {made} within 3 sigma"
 
@@ -93,7 +99,8 @@ def test_the_other_cameras_right_eye_is_refused_by_name(pair: tuple[str, dict], 
 
 
 def test_a_navcam_pick_hands_off_to_the_front_hazcam_of_the_same_position(
-        tmp_path_factory: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]) -> None:
+        tmp_path_factory: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str],
+        request: pytest.FixtureRequest) -> None:
     """Ground picks 2.7-3.1 m ahead on the Navcam pair: the stereo point projected through the Hazcam's
     flight model lands within 5 px of the true point's pixel (through its TRUE model; measured 2.3-3.4 px,
     the simulated mast's pointing and the two calibrations, well inside the 80 px search), and every target
@@ -120,9 +127,8 @@ def test_a_navcam_pick_hands_off_to_the_front_hazcam_of_the_same_position(
             assert "NCC" in h["message"], h["message"]
         else:
             kept.append(float(np.linalg.norm(np.asarray(h["pixel"]) - true_xy)))
-    with capsys.disabled():
-        print(f"\nNavcam -> Hazcam handoff, px from the true pixel: predicted {[round(e, 2) for e in errors]}, "
-              f"tracked {[round(e, 2) for e in kept]}")
+    _show(request, capsys, f"Navcam -> Hazcam handoff, px from the true pixel: predicted "
+          f"{[round(e, 2) for e in errors]}, tracked {[round(e, 2) for e in kept]}")
     assert max(errors) <= 5.0 and len(kept) >= 2 and max(kept) <= 3.0
 
 
