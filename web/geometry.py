@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from tracker.camera import CameraModel
-from tracker.frames import Pose, matrix_to_quat
+from tracker.frames import Pose, UnknownPose, matrix_to_quat
 
 
 def ellipsoid_axes(cov_m2: Any, n_sigma: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
@@ -75,3 +75,18 @@ def pose_wxyz_position(T: Pose) -> tuple[np.ndarray, np.ndarray]:
 
 def rotation_wxyz(R: Any) -> np.ndarray:
     return matrix_to_quat(np.asarray(R, dtype=float))
+
+
+def view_pose(T_site_rover: Pose) -> Pose:
+    """The pose the 3D view draws a product's rover frame at: its `T_site_rover`, or the identity where the
+    product gives no rover attitude (a Perseverance raw image): the view's world is then that product's
+    rover frame, and what it draws there is said to be in it."""
+    return Pose.identity() if isinstance(T_site_rover, UnknownPose) else T_site_rover
+
+
+def target_in_view(designation: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """(3,) point and (3, 3) covariance of a designation in the 3D view's world: the site frame, or the
+    rover frame where the designation has none (`view_pose`)."""
+    if designation.get("p_site_m") is None:
+        return np.asarray(designation["p_rover_m"], float), np.asarray(designation["cov_p_rover_m2"], float)
+    return np.asarray(designation["p_site_m"], float), np.asarray(designation["cov_p_site_m2"], float)

@@ -18,6 +18,7 @@ import viser
 from web import layout
 from web.backend import ImageProduct
 from web.click import Crop, ImagePlacement, pixel_to_world, ray_to_pixel
+from web.geometry import view_pose
 from web.imaging import Stretch, enlarge_nearest, gray_to_rgb, stretch_limits, stretch_to_uint8
 from web.notify import guarded
 from web.state import AppState
@@ -195,7 +196,7 @@ class ImagesPanel:
             with self.state.lock:
                 scene = self.state.scene
                 left = self.state.left
-            rover = left.T_site_rover.translation_m if left is not None else np.zeros(3)
+            rover = view_pose(left.T_site_rover).translation_m if left is not None else np.zeros(3)
             target = None
             if scene is not None:
                 rover = np.asarray(scene.rover_start.translation_m, float)

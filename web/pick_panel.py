@@ -51,7 +51,10 @@ def format_pick_markdown(pick: Pick | None) -> Markdown:
     lines.append(Markdown("**Range** {} m +/- {} m (3 sigma){}").format(
         number(d["range_m"], ".3f"), number(d["range_3sigma_m"], ".3f"), method))
     lines.append(Markdown("**Target, rover frame** {} m").format(_fmt_vec(d["p_rover_m"])))
-    lines.append(Markdown("**Target, site frame** {} m").format(_fmt_vec(d["p_site_m"])))
+    if d.get("p_site_m") is not None:
+        lines.append(Markdown("**Target, site frame** {} m").format(_fmt_vec(d["p_site_m"])))
+    else:
+        lines.append(Markdown("**Target, site frame** not made: {}").format(str(d.get("site_frame_unavailable"))))
     axes = d.get("ellipsoid_3sigma_axes_m")
     if axes:
         lines.append(Markdown("**3-sigma ellipsoid** semi-axes {} m").format(_fmt_vec(axes)))

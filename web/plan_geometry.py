@@ -82,5 +82,8 @@ def designation_args(designation: dict[str, Any], form: str) -> tuple[str, dict[
                                        "pma_az_deg": round(float(az), 4), "pma_el_deg": round(float(el), 4),
                                        "range_m": round(float(designation["range_m"]), 4), "target_name": "pick"}
     key = "p_rover_m" if form == "ROVER" else "p_site_m"
+    if designation.get(key) is None:
+        raise ValueError(f"the pick has no site-frame target ({designation.get('site_frame_unavailable')}); "
+                         "use ROVER or IMAGE")
     p = [round(float(v), 4) for v in designation[key]]
     return f"VTT_DESIGNATE_{form}", {"x_m": p[0], "y_m": p[1], "z_m": p[2], "target_name": "pick"}

@@ -19,7 +19,14 @@ import viser
 from tracker.errors import VttError
 from tracker.frames import Pose
 from web import backend
-from web.geometry import camera_pose, ellipsoid_mesh, pose_wxyz_position, rotation_wxyz
+from web.geometry import (
+    camera_pose,
+    ellipsoid_mesh,
+    pose_wxyz_position,
+    rotation_wxyz,
+    target_in_view,
+    view_pose,
+)
 from web.plan_geometry import target_and_goal
 from web.state import AppState
 from web.terrain_view import products_terrain, terrain_click_pixel, textured_scene_terrain
@@ -166,7 +173,7 @@ class SceneView:
                 return
             try:
                 pixel = terrain_click_pixel(self._terrain_mesh, event.ray_origin, event.ray_direction, left.camera,
-                                            left.T_site_rover)
+                                            view_pose(left.T_site_rover))
             except VttError as err:
                 log.warning("3D click: %s", err)
                 return
@@ -190,7 +197,7 @@ class SceneView:
                 log.warning("no terrain from the products: %s", err)
                 return None
             self._products_cache = (key, mesh)
-        return self._products_cache[1], lp.T_site_rover
+        return self._products_cache[1], view_pose(lp.T_site_rover)
 
     def pointing_at_target(self, T_site_rover: Pose) -> tuple[float, float]:
         with self.state.lock:
@@ -249,8 +256,7 @@ class SceneView:
         if not d:
             sc.remove_by_name("/site/pick")
             return
-        p = np.asarray(d["p_site_m"], float)
-        cov = np.asarray(d["cov_p_site_m2"], float)
+        p, cov = target_in_view(d)
         try:
             verts, faces = ellipsoid_mesh(p, cov, n_sigma=3.0)
         except ValueError as err:
@@ -273,7 +279,7 @@ class SceneView:
             cmds = self.state.draft.effective_commands()
             scene = self.state.scene
             left = self.state.left
-        T = scene.rover_start if scene is not None else (left.T_site_rover if left is not None else None)
+        T = scene.rover_start if scene is not None else (view_pose(left.T_site_rover) if left is not None else None)
         sc = self.server.scene
         if T is None or self.mast is None:
             return

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from web.geometry import view_pose
+
 #: Mars soil tint of the grey albedo (the simulator renders one band; the view shows it the colour of
 #: dust, about the Navcam-era true-colour ratio R:G:B of 1 : 0.72 : 0.52)
 SOIL_TINT = (1.0, 0.72, 0.52)
@@ -51,13 +53,14 @@ def textured_scene_terrain(scene: Any, verts: np.ndarray, faces: np.ndarray,
 
 
 def products_terrain(left: Any, right: Any, *, step_px: int = PRODUCTS_MESH_STEP_PX) -> Any:
-    """trimesh.Trimesh of the open stereo products' surface in the site frame, textured with the left
-    image (dense stereo through their camera models; the pair checks apply)."""
+    """trimesh.Trimesh of the open stereo products' surface in the site frame (the left product's rover
+    frame where it gives no attitude: `web.geometry.view_pose`), textured with the left image (dense stereo
+    through their camera models; the pair checks apply)."""
     from ground.terrain import stereo_of_pair, textured_trimesh
     from tracker.sim.product_world import pixel_grid_mesh
 
     res = stereo_of_pair(left, right)
-    T = left.T_site_rover
+    T = view_pose(left.T_site_rover)
     mesh = pixel_grid_mesh(res.xyz_in(T), res.valid, T.apply(left.camera.C), step_px=step_px)
     return textured_trimesh(mesh, left.image)
 

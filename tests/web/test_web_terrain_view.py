@@ -75,3 +75,40 @@ def test_a_click_on_the_terrain_gives_the_left_pixel_of_the_point_hit(scene):
     assert terrain_click_pixel(mesh, eye, np.array([0.0, 0.0, -1.0]), left, T) is None
     behind = v[int(np.argmin((v[:, 0] + 8.0) ** 2 + v[:, 1] ** 2))].astype(float)
     assert terrain_click_pixel(mesh, eye, behind - eye, left, T) is None
+
+
+@pytest.mark.slow
+def test_a_perseverance_pairs_terrain_is_drawn_in_its_rover_frame(tmp_path: Path) -> None:
+    """The record gives no attitude: the 3D view's world is the left product's rover frame
+    (`web.geometry.view_pose`), the mesh lies on the simulated truth there, and the pick is drawn at its
+    rover-frame point (`target_in_view`)."""
+    from ground.cli import read_product
+    from ground.designate import designate_pixel
+    from tests.cli_run import vtt_json
+    from web.geometry import target_in_view, view_pose
+
+    r = vtt_json(["render", "default", "--rover", "m2020", "--seed", "0", "--out", str(tmp_path)])
+    left, right = read_product(r["left"]), read_product(r["right"])
+    T = view_pose(left.T_site_rover)
+    np.testing.assert_allclose(T.rotation, np.eye(3))
+    np.testing.assert_allclose(T.translation_m, np.zeros(3))
+    mesh = products_terrain(left, right)
+    v = np.asarray(mesh.vertices)
+    truth = np.load(r["xyz_truth"]).astype(float)
+    t = truth[np.any(truth != 0.0, axis=-1)]
+    assert len(v) > 5000 and abs(np.median(v[:, 2]) - np.median(t[:, 2])) < 0.05  # the ground, rover frame
+    d = designate_pixel(left, right, (640.0, 800.0), advise=False).to_dict()
+    p, cov = target_in_view(d)
+    np.testing.assert_allclose(p, d["p_rover_m"])
+    assert cov.shape == (3, 3) and np.all(np.isfinite(cov))
+    assert np.linalg.norm(p - truth[800, 640]) < 0.05
+
+
+def test_a_site_frame_designation_command_is_refused_without_a_site_target() -> None:
+    from web.plan_geometry import designation_args
+
+    d = {"p_rover_m": [2.0, 0.3, 0.4], "p_site_m": None, "site_frame_unavailable": "x.json: no rover attitude",
+         "pixel": [640.0, 800.0], "range_m": 2.7, "pma_az_deg": None, "pma_el_deg": None}
+    with pytest.raises(ValueError, match="no site-frame target .*no rover attitude.*use ROVER or IMAGE"):
+        designation_args(d, "SITE")
+    assert designation_args(d, "ROVER")[0] == "VTT_DESIGNATE_ROVER"
