@@ -1,5 +1,6 @@
 """The renderer's speed-ups change no pixel: images, per-pixel truth and exposures of fixed views, seeds and
-noise draws are bit for bit those of the renderer at eb34cef, held as SHA-256 digests.
+noise draws are bit for bit those of the renderer at eb34cef, held as SHA-256 digests, one set for each
+path Embree takes on the CPU (AVX2, AVX-512: their hit distances differ in the last bits).
 
 The views cover every path a pixel takes: the dry-run's downlinked 161 x 161 subframe pairs (error
 sources, ICER) in three scenes, full frames, the rover's own body and its shadow, the truth without
@@ -8,13 +9,14 @@ prints the new digests with
 
     PYTHONPATH=. python tests/sim/test_render_speed_equal.py
 
-and says in its commit by how much and why the pixels moved.
+and says in its commit by how much and why the pixels moved (on a CPU of each path).
 """
 
 from __future__ import annotations
 
 import hashlib
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,7 +27,7 @@ from tracker.sim.render import Renderer, benchmark_render, look_at_target
 from tracker.sim.rig import SimRig
 from tracker.sim.scene import load_scene
 
-# printed by this file's __main__ from the renderer of eb34cef
+# printed by this file's __main__ from the renderer of eb34cef, on a CPU where Embree runs its AVX2 path
 DIGESTS: dict[str, str] = {
     "default/downlinked_subframe/left/image": "9a9f60ea7fe5748f69b8",
     "default/downlinked_subframe/left/object_id": "e24c894bd35fad40ea77",
@@ -170,11 +172,98 @@ DIGESTS: dict[str, str] = {
     "sol992_driveby/vo_camera": "d45e3cb6d522cda7e389",
 }
 
+# the same renderer (eb34cef) on a CPU with AVX-512 (an AMD EPYC of family 26): Embree takes its AVX-512 path
+# there, whose hit distances differ from the AVX2 path's in the last bits, and the ranges and the pixels
+# shaded from them with them; every other array is the AVX2 path's
+AVX512_DIGESTS: dict[str, str] = {
+    "default/downlinked_subframe/left/image": "c1b1c4a8d3d388bbaf88",
+    "default/downlinked_subframe/left/range_m": "8cddd537f139310d0e08",
+    "default/downlinked_subframe/right/image": "ff4db2b7336c2e0e2719",
+    "default/downlinked_subframe/right/range_m": "1cc6e55650fd9749887c",
+    "default/subframe/left/image": "c48bf3466f5c5dee5a33",
+    "default/subframe/left/range_m": "15669d51c209bb84c22b",
+    "default/subframe/right/image": "f3b120d4eade92bf9cad",
+    "default/subframe/right/range_m": "14993b6b2441ce9a2aca",
+    "default/body_subframe/left/image": "3160668940769db9dc9b",
+    "default/body_subframe/left/range_m": "cf639c0b87f47e79a610",
+    "default/body_subframe/right/image": "c2a9bd08f515632cfd6d",
+    "default/body_subframe/right/range_m": "ed05880c819f6c827468",
+    "default/downlinked_full/left/image": "21c4ec33b7f80085daee",
+    "default/downlinked_full/left/range_m": "88b23d151e0421673405",
+    "default/downlinked_full/right/image": "1bc0f0c92e1ef81246ce",
+    "default/downlinked_full/right/range_m": "a8ad7f948a1150502fe7",
+    "default/truth/left/range_m": "15669d51c209bb84c22b",
+    "default/truth/right/range_m": "14993b6b2441ce9a2aca",
+    "default/vo_camera": "d025542657a0b5a917b6",
+    "default/hazcam/left/image": "7d7d07b79120394ed261",
+    "default/hazcam/left/range_m": "292b37b7109f57711e39",
+    "default/hazcam/right/image": "9e4e3745a8b339b82292",
+    "default/hazcam/right/range_m": "b324bec86f9de2703ba3",
+    "shadow_fault/downlinked_subframe/left/image": "040488bf1116de52211a",
+    "shadow_fault/downlinked_subframe/left/range_m": "b4bdbcc32adddd4c9a8e",
+    "shadow_fault/downlinked_subframe/right/range_m": "ffcaaf048bba45724857",
+    "shadow_fault/subframe/left/image": "f550faeb26070b8b593c",
+    "shadow_fault/subframe/left/range_m": "f1dd5dc971627f7a64e6",
+    "shadow_fault/subframe/right/image": "3b1d376f7b7e29bafc17",
+    "shadow_fault/subframe/right/range_m": "be9abbce7f8572ae7d82",
+    "shadow_fault/body_subframe/left/image": "92f1a19741d09d84441f",
+    "shadow_fault/body_subframe/left/range_m": "d1979a219014fd0ea12c",
+    "shadow_fault/body_subframe/right/image": "436c72e44b9ab99e1836",
+    "shadow_fault/body_subframe/right/range_m": "f4f8aca1594d02e17768",
+    "shadow_fault/downlinked_full/left/image": "ec3f352e74472c0f358b",
+    "shadow_fault/downlinked_full/left/range_m": "1dfcd129e79e63db0db9",
+    "shadow_fault/downlinked_full/right/image": "fca68445def526214a6f",
+    "shadow_fault/downlinked_full/right/range_m": "61dbf8be0cdb7ee89437",
+    "shadow_fault/truth/left/range_m": "f1dd5dc971627f7a64e6",
+    "shadow_fault/truth/right/range_m": "be9abbce7f8572ae7d82",
+    "shadow_fault/vo_camera": "5d9c21d5f942683744b0",
+    "sol992_driveby/downlinked_subframe/left/image": "3b1ecdb83e91acd27f16",
+    "sol992_driveby/downlinked_subframe/left/range_m": "2bad66fce994b922f8fd",
+    "sol992_driveby/downlinked_subframe/right/image": "6c24b0b567c292b7676c",
+    "sol992_driveby/downlinked_subframe/right/range_m": "2e99aa487c7c908bc55f",
+    "sol992_driveby/subframe/left/image": "59dcfe5702d901f424c2",
+    "sol992_driveby/subframe/left/range_m": "0ab3e79b2ba8424ca5f7",
+    "sol992_driveby/subframe/right/image": "2b724d2c2cd2c5562bfe",
+    "sol992_driveby/subframe/right/range_m": "cc3f8f0d6f257937aad3",
+    "sol992_driveby/body_subframe/left/image": "2fe4538c05b03848572c",
+    "sol992_driveby/body_subframe/left/range_m": "b50609d91d74c1b4fc92",
+    "sol992_driveby/body_subframe/right/image": "79713549ee0a8a278527",
+    "sol992_driveby/body_subframe/right/range_m": "f0fc0038eb3377cf62c5",
+    "sol992_driveby/truth/left/range_m": "0ab3e79b2ba8424ca5f7",
+    "sol992_driveby/truth/right/range_m": "cc3f8f0d6f257937aad3",
+    "sol992_driveby/vo_camera": "203742f853197cda0ca4",
+}
+#: the CPU flags Embree 4 needs for its AVX-512 path (its "AVX512SKX" ISA)
+AVX512_FLAGS = frozenset({"avx512f", "avx512dq", "avx512cd", "avx512bw", "avx512vl"})
+
 SCENES = ("default", "shadow_fault", "sol992_driveby")
 FULL_FRAME_SCENES = ("default", "shadow_fault")
 # the left subframe centre and the right's, where the rover's deck meets the ground (shadow_fault's head
 # turned back at az 2.0, el -0.6 rad)
 BODY_VIEW = (2.0, -0.6, ((500.0, 480.0), (480.0, 480.0), 161))
+
+
+def cpu_flags() -> frozenset[str]:
+    """This machine's CPU flags (Linux /proc/cpuinfo; empty elsewhere)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return frozenset()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return frozenset(line.split(":", 1)[1].split())
+    return frozenset()
+
+
+def reference_digests() -> dict[str, str]:
+    """The digests eb34cef's renderer gives on the Embree path this CPU takes (AVX-512 or AVX2)."""
+    flags = cpu_flags()
+    if AVX512_FLAGS <= flags:
+        return {**DIGESTS, **AVX512_DIGESTS}
+    if "avx2" in flags:
+        return DIGESTS
+    pytest.skip("no reference digests for this CPU's Embree path (neither AVX2 nor AVX-512): "
+                f"print them with eb34cef's renderer ({__file__}'s __main__ on that tree)")
 
 
 def digest(a: np.ndarray) -> str:
@@ -228,7 +317,7 @@ def render_cases(scene_name: str) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize("scene_name", SCENES)
 def test_rendered_arrays_are_bit_for_bit_those_of_eb34cef(scene_name: str) -> None:
     got = {k: digest(v) for k, v in render_cases(scene_name).items()}
-    want = {k: v for k, v in DIGESTS.items() if k.startswith(f"{scene_name}/")}
+    want = {k: v for k, v in reference_digests().items() if k.startswith(f"{scene_name}/")}
     assert set(got) == set(want)
     changed = sorted(k for k in got if got[k] != want[k])
     assert not changed, f"{len(changed)} of {len(got)} arrays changed: {changed}"

@@ -136,7 +136,7 @@ def test_a_pair_developed_after_the_sun_moved_is_the_pair_of_its_take(default_sc
 def test_vo_renders_no_pair_for_a_step_it_refuses(default_scene, default_renderer) -> None:
     rig = SimRig.build(default_scene, 1, renderer=_copied(default_renderer))
     vo = ImageVisualOdometry(rig)
-    rover = RoverSim.from_scene(default_scene, seed=1, estimator="visual", visual_odometry=vo)
+    rover = RoverSim.from_scene(default_scene, seed=1, estimator="visual", options=RoverOptions(visual_odometry=vo))
     before = rig.renderer.rays_cast
     rec = rover.drive_straight(1.0)
     assert "motion too large to track" in rec.visual_odometry_reason

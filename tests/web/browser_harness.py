@@ -153,6 +153,24 @@ def ui_page(sync_api: Any, url: str, *, accept_downloads: bool = False) -> Itera
         yield open_ui(ctx, url)
 
 
+#: between keys and before Enter, over viser's 50 ms client throttle (see `type_and_submit`)
+KEY_DELAY_MS = 100
+
+
+def type_and_submit(field: Any, text: str) -> None:
+    """Type `text` into a text field of a viser form key by key, as a person does, then press Enter.
+
+    viser 1.1.1's client sends the panel's messages through one 50 ms throttle that keeps only the
+    latest message: a value typed within 50 ms before Enter (or the form's "changed" signal) is replaced
+    by the submit and never reaches the server, which then commits what it had. Typed faster than that
+    (Playwright's `fill` then Enter), the commit takes a stale value (measured: the first letter only)."""
+    field.click()
+    field.press("Control+a")
+    field.press_sequentially(text, delay=KEY_DELAY_MS)
+    time.sleep(KEY_DELAY_MS / 1000.0)
+    field.press("Enter")
+
+
 def scene_canvas(pg: Any) -> dict[str, float]:
     """The bounding box of the 3D canvas (the largest canvas on the page; plots have small ones)."""
     boxes = [c.bounding_box() for c in pg.query_selector_all("canvas")]

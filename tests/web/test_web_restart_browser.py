@@ -29,6 +29,7 @@ from tests.web.browser_harness import (
     open_ui,
     require_chromium,
     serving,
+    type_and_submit,
 )
 
 pytestmark = pytest.mark.browser
@@ -110,9 +111,7 @@ def test_edits_made_before_a_kill_9_come_back_after_the_restart(tmp_path: Path, 
         _add_wait(pg, 9001)
         _add_wait(pg, 9002)
         _wait_steps(pg, [9001, 9002])
-        field = _name_field(pg)
-        field.fill(NAME)
-        field.press("Enter")
+        type_and_submit(_name_field(pg), NAME)
         _wait_text(pg, f"No saved versions of {NAME}")  # the Versions folder follows the committed name
         _add_wait(pg, 9003)
         _wait_steps(pg, [9001, 9002, 9003])
