@@ -1,6 +1,6 @@
 """Edit-to-every-tab latency with several browser tabs open on one server, and analyses per edit.
 
-    python tests/web/bench_tabs.py [--tabs 6] [--edits 12] [--idle-s 10]
+    python tests/web/bench_tabs.py [--tabs 6] [--edits 12] [--idle-s 10] [--hide /board] [--browsers]
 
 Runs the UI in this process (so it can count the draft store's analyses) and opens `--tabs` headless
 Chromium tabs on it. Each edit adds a SEQ_WAIT in the first tab with a duration no other step has; the
@@ -20,6 +20,7 @@ busy machine the figures grow with the load, so compare runs made back to back.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import sys
 import tempfile
@@ -32,7 +33,7 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from tests.web.browser_harness import chromium_context, free_port, open_ui  # noqa: E402
+from tests.web.browser_harness import browser_context, free_port, open_ui  # noqa: E402
 
 WATCH = """marker => {
   window.__vttSeen = null;
@@ -132,6 +133,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--edits", type=int, default=12)
     ap.add_argument("--idle-s", type=float, default=10.0,
                     help="first watch the idle pages this long: their long tasks with no edit going on")
+    ap.add_argument("--hide", action="append", default=[], metavar="NODE",
+                    help="remove this 3D scene node (and its children) once the tabs are open, e.g. /board "
+                         "(the two images) or /site (the terrain): what does a frame of the pages cost without it?")
+    ap.add_argument("--browsers", action="store_true",
+                    help="each tab in a browser of its own (as planners on their own machines; here they still "
+                         "share the cores), not all tabs in one browser sharing its GPU process")
     ap.add_argument("--no-timeline-plot", action="store_true",
                     help="the tabs' timeline plots are not drawn (is the plot what the pages wait for?)")
     args = ap.parse_args(argv)
@@ -156,14 +163,18 @@ def main(argv: list[str] | None = None) -> int:
     srv_in_all: list[float] = []
     srv_work: list[float] = []
     try:
-        with chromium_context(sync_api) as ctx:
-            ctx.add_init_script(FRAMES)
-            pages = [open_ui(ctx, url) for _ in range(args.tabs)]
+        with sync_api.sync_playwright() as pw, contextlib.ExitStack() as stack:
+            contexts = [stack.enter_context(browser_context(pw)) for _ in range(args.tabs if args.browsers else 1)]
+            for ctx in contexts:
+                ctx.add_init_script(FRAMES)
+            pages = [open_ui(contexts[k % len(contexts)], url) for k in range(args.tabs)]
             server_ms = _stamp_server(app)
             if args.no_timeline_plot:
                 for tab in app.tabs.values():
                     if tab.planner is not None:
                         tab.planner.timeline.later = lambda key, draw: None
+            for node in args.hide:
+                server.scene.remove_by_name(node)
             for pg in pages:
                 pg.get_by_role("tab", name="Sequence", exact=True).click()
             idle_long_tasks(pages, args.idle_s)

@@ -123,17 +123,26 @@ def serving(ws: Path, extra_args: Sequence[str] = (), *, start_timeout_s: float 
 def chromium_context(sync_api: Any, *, viewport: dict[str, int] | None = None,
                      accept_downloads: bool = False) -> Iterator[Any]:
     """A fresh persistent Chromium context (its own profile folder, removed afterwards)."""
+    with sync_api.sync_playwright() as pw, browser_context(pw, viewport=viewport,
+                                                          accept_downloads=accept_downloads) as ctx:
+        yield ctx
+
+
+@contextmanager
+def browser_context(pw: Any, *, viewport: dict[str, int] | None = None,
+                    accept_downloads: bool = False) -> Iterator[Any]:
+    """A fresh persistent Chromium context of a running Playwright `pw`: a browser of its own (its own
+    renderer and GPU processes), with its own profile folder, removed afterwards."""
     profile = tempfile.mkdtemp(prefix="vtt-chromium-")
-    with sync_api.sync_playwright() as pw:
-        ctx = pw.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, headless=True,
-                                                    args=CHROMIUM_ARGS, viewport=viewport or VIEWPORT,
-                                                    accept_downloads=accept_downloads)
-        ctx.set_default_timeout(UI_TIMEOUT_MS)
-        try:
-            yield ctx
-        finally:
-            ctx.close()
-            shutil.rmtree(profile, ignore_errors=True)
+    ctx = pw.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, headless=True,
+                                                args=CHROMIUM_ARGS, viewport=viewport or VIEWPORT,
+                                                accept_downloads=accept_downloads)
+    ctx.set_default_timeout(UI_TIMEOUT_MS)
+    try:
+        yield ctx
+    finally:
+        ctx.close()
+        shutil.rmtree(profile, ignore_errors=True)
 
 
 def open_ui(ctx: Any, url: str) -> Any:
