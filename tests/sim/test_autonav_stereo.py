@@ -43,7 +43,7 @@ def test_flat_ground_is_mapped_to_centimetres_from_stereo(rock_world) -> None:
     # 8 paths full frames use (python tests/sim/bench_autonav_sgbm_modes.py)
     assert abs(np.median(err)) < 0.01
     assert np.sqrt(np.mean(err ** 2)) > 0.002  # from images: never the truth itself
-    # stereo's error grows with range (R^2 / (f B)); the old truth + 1 cm noise had none of that
+    # stereo's error grows with range (R^2 / (f B)); a map of the truth + 1 cm noise has none of that
     assert np.std(err[rng > 4.0]) > np.std(err[rng < 2.5])
 
 

@@ -71,7 +71,7 @@ class Rock:
 @functools.lru_cache(maxsize=8)
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     """The unit icosphere's (vertices, faces), read-only: built once per subdivision level, as every
-    rock starts from it (building it took about half of a scene's load time, 1000 rocks)."""
+    rock starts from it (building it for each rock would take about half of a scene's load time, 1000 rocks)."""
     import trimesh
 
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions)

@@ -20,8 +20,8 @@ _REMAP_WIDTH = 4096
 # (`vtt texture-stats`, each product's view and sun) the 9 x 9 px brightness spreads by 1.50 (90th over
 # 10th percentile) while the band contrast at 10-30 px stays low (0.015-0.025), so the spread sits at
 # larger scales: the patches keep wavelengths over SOIL_PATCH_MIN_WAVELENGTH_M only, at the weight that
-# brings the rendered ratio into the real band (1.33 on both views; with the old full-band field the
-# ratio stayed at 1.21-1.26 and the 10-30 px contrast rose with it).
+# brings the rendered ratio into the real band (1.33 on both views; a full-band field keeps the ratio at
+# 1.21-1.26 and raises the 10-30 px contrast with it).
 SOIL_COARSE_WEIGHT = 0.8
 SOIL_PATCH_MIN_WAVELENGTH_M = 2.0
 _SOIL_COARSE_TEXEL_M = 0.04
