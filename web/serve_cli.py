@@ -28,8 +28,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workspace", type=Path, default=None,
                    help="folder for picks, drafts, sequences and uploads (default $VTT_WORKSPACE or ./vtt-workspace)")
     p.add_argument("--scene", default="default", help="simulator scene for the 3D view and dry-runs (default 'default')")
-    p.add_argument("--product", type=Path, default=None, help="left Navcam product to open instead of the scene pair")
-    p.add_argument("--right", type=Path, default=None, help="right Navcam product (stereo partner of --product)")
+    p.add_argument("--product", "--left", dest="product", type=Path, default=None,
+                   help="left Navcam or Hazcam product to open instead of the scene pair (--left, as `vtt "
+                        "designate` and `vtt terrain` name it, is the same option)")
+    p.add_argument("--right", type=Path, default=None, help="right product (stereo partner of --product)")
     p.set_defaults(func=_serve)
 
 
@@ -51,10 +53,10 @@ def _serve(args: argparse.Namespace) -> int:
     from web.workspace import Workspace, default_workspace_dir
 
     if args.right is not None and args.product is None:
-        raise VttError("--right needs --product (the left image)")
+        raise VttError("--right needs --product (or --left: the left image)")
     if not 0 < args.port < 65536:
         raise VttError(f"--port must be 1..65535, got {args.port}")
-    for flag, path in (("--product", args.product), ("--right", args.right)):
+    for flag, path in (("--product/--left", args.product), ("--right", args.right)):
         if path is not None and not path.is_file():
             raise VttError(f"{flag} {str(path)!r} is not a file")
     if args.no_token and args.host not in LOOPBACK_HOSTS:

@@ -133,6 +133,16 @@ def test_serve_refuses_right_without_left(tmp_path: Path) -> None:
         args.func(args)
 
 
+def test_serve_takes_left_as_designate_and_terrain_name_it(tmp_path: Path) -> None:
+    from web.cli import build_parser
+
+    left, right = tmp_path / "l.img", tmp_path / "r.img"
+    args = build_parser().parse_args(["serve", "--left", str(left), "--right", str(right)])
+    assert (args.product, args.right) == (left, right)
+    with pytest.raises(VttError, match=r"--product/--left .*l\.img' is not a file"):
+        args.func(args)
+
+
 def test_serve_defaults() -> None:
     from web.cli import build_parser
 
