@@ -143,3 +143,27 @@ def test_a_handoff_between_two_rover_positions_without_attitude_is_refused(
     err = run_error(capsys, "track", "--from", rendered["left"], "--pixel", "640", "660", "--range-m", "3",
                     "--to", str(moved))
     assert "the rover's motion" in err and "the same site and drive" in err
+
+
+def test_the_browsers_two_step_pick_gives_the_command_lines_answer(pair: tuple[str, dict],
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """The pick panel shows the range first (`designate_range`), then its advisories (`advise`): these are
+    judged on the pair the stereo ran on (a fish-eye pair's re-posed images), as `vtt designate` judges
+    them, not on the raw images, whose disparities differ."""
+    from web.backend import advise, designate_range, read_product_file
+
+    camera, rendered = pair
+    left, right = read_product_file(rendered["left"], "left"), read_product_file(rendered["right"], "right")
+    compared = 0
+    for x, y in PICKS[camera]:
+        code = main(["designate", "--left", rendered["left"], "--right", rendered["right"], "--pixel", str(x), str(y),
+                     "--json"])
+        out = capsys.readouterr()
+        if code != 0:
+            continue
+        cli = json.loads(out.out)
+        web = advise(designate_range(left, right, (x, y)))
+        assert [a["code"] for a in web["advisories"]] == [a["code"] for a in cli["advisories"]], (camera, x, y)
+        assert np.allclose(web["p_rover_m"], cli["p_rover_m"])
+        compared += 1
+    assert compared >= 4
