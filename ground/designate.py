@@ -21,7 +21,7 @@ from ground import m2020_products, msl_products
 from ground.advisor import advise_designation, rays_to_level_frame, sensor_noise_dn
 from ground.advisory import Advisory
 from ground.designate_pair import MatchingPair, matching_pair, pair_spec
-from ground.products import NavcamProduct
+from ground.products import DETECTOR_FRAME_PX, NavcamProduct
 from tracker.camera import CameraModel
 from tracker.errors import CameraModelError, FrameError, ProductError, TrackingError, VttError
 from tracker.frames import UnknownPose, azimuth_elevation
@@ -87,6 +87,8 @@ class Designation:
         right of the pick
     site_frame_unavailable : None, or why no site-frame answer is made (a Perseverance raw-image record
         gives no rover attitude): the rover-frame answer stands on its own
+    image_form_unavailable : None, or why the pick cannot be sent as VTT_DESIGNATE_IMAGE
+        (`image_form_unavailable`): a Curiosity or Perseverance image, a Hazcam, a subframe...
     """
 
     pixel: tuple[float, float]
@@ -113,6 +115,7 @@ class Designation:
     disparity_shear_correction_px: float = 0.0
     disparity_gradient_px_per_column: float | None = None
     site_frame_unavailable: str | None = None
+    image_form_unavailable: str | None = None
 
     @property
     def ellipsoid_3sigma_site(self) -> tuple[np.ndarray, np.ndarray]:
@@ -150,6 +153,7 @@ class Designation:
             "pma_el_deg": self.pma_el_deg,
             "centering_pma_az_deg": self.centering_pma_az_deg,
             "centering_pma_el_deg": self.centering_pma_el_deg,
+            "image_form_unavailable": self.image_form_unavailable,
             "advisories": [a.to_dict() for a in self.advisories],
         }
 
@@ -198,6 +202,46 @@ def _centering(p_rover: np.ndarray, mast: NavcamMast) -> tuple[float | None, flo
     except TrackingError:
         return None, None
     return float(np.degrees(az)), float(np.degrees(el))
+
+
+def _other_mission(product: NavcamProduct) -> str | None:
+    """'Curiosity' or 'Perseverance' for those rovers' products, None for a MER one."""
+    if msl_products.is_msl_label(product.label):
+        return "Curiosity"
+    if product.source_format == m2020_products.SOURCE_FORMAT:
+        return "Perseverance"
+    return None
+
+
+def image_form_unavailable(product: NavcamProduct) -> str | None:
+    """Why a pick on this image cannot be sent as VTT_DESIGNATE_IMAGE (None: it can). The command carries a
+    pixel of the MER Navcam's raw 1024 x 1024 frame and the PMA angles the image was taken at; the rover
+    (and the dry-run) reads them through its own Navcam and mast."""
+    mission = _other_mission(product)
+    if mission is not None:
+        return f"a {mission} image: its pixel and mast angles are not a MER Navcam's"
+    family = _camera_family(product)
+    if family != "NAVCAM":
+        return f"a {family or 'camera without an INSTRUMENT_ID'} image: the command takes a MER Navcam pixel"
+    if product.pma_az_rad is None or product.pma_el_rad is None:
+        return "the image's label has no PMA azimuth/elevation"
+    if product.is_linearized:
+        return "a linearised image: the command takes a pixel of the raw frame"
+    frame = (product.samples, product.lines, product.first_line_sample, product.first_line, product.pixel_averaging)
+    if frame != (DETECTOR_FRAME_PX, DETECTOR_FRAME_PX, 1, 1, (1, 1)):
+        return (f"a {product.samples} x {product.lines} image from full-frame sample {product.first_line_sample}, "
+                f"line {product.first_line}, averaged {product.pixel_averaging[0]} x {product.pixel_averaging[1]}: "
+                f"the command takes a pixel of the whole {DETECTOR_FRAME_PX} x {DETECTOR_FRAME_PX} frame")
+    return None
+
+
+def _pointing_fields(left: NavcamProduct, p_rover: np.ndarray, mast: NavcamMast) -> dict[str, Any]:
+    """A designation's pointing: the picked image's PMA angles, the PMA pointing that would centre the
+    target (None for a Curiosity or Perseverance image: their masts are not the MER PMA the pointing is
+    computed for), and whether the pick can go as VTT_DESIGNATE_IMAGE."""
+    caz, cel = (None, None) if _other_mission(left) is not None else _centering(p_rover, mast)
+    return {"pma_az_deg": _deg(left.pma_az_rad), "pma_el_deg": _deg(left.pma_el_rad), "centering_pma_az_deg": caz,
+            "centering_pma_el_deg": cel, "image_form_unavailable": image_form_unavailable(left)}
 
 
 def _angle_deg(R: np.ndarray) -> float:
@@ -418,15 +462,13 @@ def _stereo_designation(left: NavcamProduct, px: np.ndarray, right_xy: np.ndarra
     """The stereo designation's geometry: its point and covariance in both frames, range from the left
     ray's origin (C, or the pick's entrance pupil) and its 3 sigma along the line of sight."""
     site = SiteAnswer.of(left, p_rover, cov_rover)
-    caz, cel = _centering(p_rover, mast)
     return Designation(
         pixel=(float(px[0]), float(px[1])), right_pixel=(float(right_xy[0]), float(right_xy[1])),
         stereo_score=None, disparity_px=None, range_m=float(np.linalg.norm(p_rover - origin)),
         range_3sigma_m=_line_of_sight_3sigma(cov_rover, p_rover, origin), p_rover_m=p_rover,
         p_site_m=site.p_site_m, cov_p_rover_m2=cov_rover, cov_p_site_m2=site.cov_p_site_m2,
-        site_frame_unavailable=site.unavailable,
-        method="stereo", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
-        centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path))
+        site_frame_unavailable=site.unavailable, method="stereo", product=str(left.path),
+        **_pointing_fields(left, p_rover, mast))
 
 
 def _advise_stereo(d: Designation, mp: MatchingPair, left: NavcamProduct, right: NavcamProduct,
@@ -671,14 +713,12 @@ def designate_left_only(left: NavcamProduct, pixel_xy: tuple[float, float], *, r
     s_across = across_sigma * rng
     cov_rover = (sigma_along**2) * np.outer(a, a) + (s_across**2) * (np.outer(b, b) + np.outer(c, c))
     site = SiteAnswer.of(left, p_rover, cov_rover)
-    caz, cel = _centering(p_rover, mast)
     d = Designation(
         pixel=(float(px[0]), float(px[1])), right_pixel=None, stereo_score=None, disparity_px=None,
         range_m=rng, range_3sigma_m=3.0 * sigma_along, p_rover_m=p_rover,
         p_site_m=site.p_site_m, cov_p_rover_m2=cov_rover, cov_p_site_m2=site.cov_p_site_m2,
-        site_frame_unavailable=site.unavailable,
-        method=method, pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
-        centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path))
+        site_frame_unavailable=site.unavailable, method=method, product=str(left.path),
+        **_pointing_fields(left, p_rover, mast))
     if advise:
         d.advisories = advise_designation(d, left, None, params=params, local_solar_time_h=local_solar_time_h)
     return d
@@ -720,15 +760,12 @@ def designate_point(p_m: Any, frame: str, left: NavcamProduct, *, mast: NavcamMa
                                f"{left.path}: {err}") from err
     cov_rover = np.eye(3) * sigma_m * sigma_m
     site = SiteAnswer.of(left, p_rover, cov_rover)
-    caz, cel = _centering(p_rover, mast)
     d = Designation(
         pixel=(float(xy[0]), float(xy[1])), right_pixel=None, stereo_score=None, disparity_px=None,
         range_m=float(np.linalg.norm(p_rover - lc.C)), range_3sigma_m=3.0 * sigma_m, p_rover_m=p_rover,
         p_site_m=site.p_site_m, cov_p_rover_m2=cov_rover, cov_p_site_m2=site.cov_p_site_m2,
-        site_frame_unavailable=site.unavailable,
-        method=f"{frame}_point", pma_az_deg=_deg(left.pma_az_rad), pma_el_deg=_deg(left.pma_el_rad),
-        centering_pma_az_deg=caz, centering_pma_el_deg=cel, product=str(left.path),
-        in_image=bool(lc.contains(np.asarray(xy))[0]))
+        site_frame_unavailable=site.unavailable, method=f"{frame}_point", product=str(left.path),
+        in_image=bool(lc.contains(np.asarray(xy))[0]), **_pointing_fields(left, p_rover, mast))
     if advise:
         d.advisories = advise_designation(d, left, None, params=params, local_solar_time_h=local_solar_time_h)
     return d

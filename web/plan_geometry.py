@@ -67,23 +67,32 @@ DESIGNATION_FORMS = ("IMAGE", "ROVER", "SITE")
 def designation_args(designation: dict[str, Any], form: str) -> tuple[str, dict[str, Any]]:
     """The VTT_DESIGNATE_* command (mnemonic, args) for a pick, in one of the paper's three forms.
 
-    IMAGE: the left pixel, the PMA az/el of the image it was picked on, and the stereo range;
-    ROVER / SITE: the triangulated point in that frame. Raises ValueError when the pick lacks a field.
+    IMAGE: the left pixel, the PMA az/el of the image it was picked on, and the stereo range (a MER
+    Navcam's full raw frame only: `ground.designate.image_form_unavailable`); ROVER / SITE: the
+    triangulated point in that frame. Raises ValueError naming why a form is not available and which are.
     """
     form = form.upper()
     if form not in DESIGNATION_FORMS:
         raise ValueError(f"designation form must be one of {', '.join(DESIGNATION_FORMS)}, got {form!r}")
+    unavailable = {"IMAGE": _image_form_unavailable(designation),
+                   "SITE": None if designation.get("p_site_m") is not None else
+                   f"the pick has no site-frame target ({designation.get('site_frame_unavailable')})",
+                   "ROVER": None if designation.get("p_rover_m") is not None else "the pick has no rover-frame target"}
+    if unavailable[form] is not None:
+        others = [f for f in DESIGNATION_FORMS if f != form and unavailable[f] is None]
+        raise ValueError(f"{unavailable[form]}; use {' or '.join(others)}" if others else str(unavailable[form]))
     if form == "IMAGE":
-        az, el = designation.get("pma_az_deg"), designation.get("pma_el_deg")
-        if az is None or el is None:
-            raise ValueError("the picked image has no PMA azimuth/elevation in its label; use ROVER or SITE")
-        px = designation["pixel"]
+        az, el, px = designation["pma_az_deg"], designation["pma_el_deg"], designation["pixel"]
         return "VTT_DESIGNATE_IMAGE", {"x_px": round(float(px[0]), 2), "y_px": round(float(px[1]), 2),
                                        "pma_az_deg": round(float(az), 4), "pma_el_deg": round(float(el), 4),
                                        "range_m": round(float(designation["range_m"]), 4), "target_name": "pick"}
-    key = "p_rover_m" if form == "ROVER" else "p_site_m"
-    if designation.get(key) is None:
-        raise ValueError(f"the pick has no site-frame target ({designation.get('site_frame_unavailable')}); "
-                         "use ROVER or IMAGE")
-    p = [round(float(v), 4) for v in designation[key]]
+    p = [round(float(v), 4) for v in designation["p_rover_m" if form == "ROVER" else "p_site_m"]]
     return f"VTT_DESIGNATE_{form}", {"x_m": p[0], "y_m": p[1], "z_m": p[2], "target_name": "pick"}
+
+
+def _image_form_unavailable(designation: dict[str, Any]) -> str | None:
+    if designation.get("image_form_unavailable"):
+        return f"the pick cannot go as VTT_DESIGNATE_IMAGE ({designation['image_form_unavailable']})"
+    if designation.get("pma_az_deg") is None or designation.get("pma_el_deg") is None:
+        return "the picked image has no PMA azimuth/elevation in its label"
+    return None

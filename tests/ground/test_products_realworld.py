@@ -221,3 +221,22 @@ def test_left_only_designation_on_the_hazcam_starts_at_the_pupil(capsys: pytest.
     assert d["method"] == "ground_plane"
     np.testing.assert_allclose(d["p_rover_m"], origin + d["range_m"] * ray, atol=1e-9)
     assert np.linalg.norm(origin - cam.C) > 1e-4  # a pupil 0.2 mm and more off C at this pixel
+
+
+@pytest.mark.parametrize(("where", "name", "why"), [
+    ("mer", "2n292280938effb100p0703l0m1.img", None),
+    ("realworld", "1N546228391RADCYELP0684L0M1.IMG", None),
+    ("mer", "2n292280938rslb100p0703l0m1.img", "a linearised image"),
+    ("realworld", "1F483288473EFFCMUFP1214L0M1.IMG", "a FRONT_HAZCAM image"),
+    ("realworld", "NRB_701384494RAD_F0933408NCAM00200M1.LBL", "a Curiosity image"),
+    ("realworld", "NLF_0670_0726421423_362ECM_N0320604NCAM08111_01_095J01.png", "a Perseverance image"),
+])
+def test_a_pick_goes_as_vtt_designate_image_only_on_a_raw_full_frame_mer_navcam(
+        where: str, name: str, why: str | None, mer_data_dir: Path, realworld_data_dir: Path) -> None:
+    """VTT_DESIGNATE_IMAGE carries a pixel of the MER Navcam's raw 1024 x 1024 frame and the PMA angles:
+    a pick on any other image says why it cannot go in that form."""
+    from ground.designate import image_form_unavailable
+
+    product = read_product((mer_data_dir if where == "mer" else realworld_data_dir) / name)
+    reason = image_form_unavailable(product)
+    assert reason is None if why is None else (reason is not None and reason.startswith(why))

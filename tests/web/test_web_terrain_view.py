@@ -102,6 +102,14 @@ def test_a_perseverance_pairs_terrain_is_drawn_in_its_rover_frame(tmp_path: Path
     np.testing.assert_allclose(p, d["p_rover_m"])
     assert cov.shape == (3, 3) and np.all(np.isfinite(cov))
     assert np.linalg.norm(p - truth[800, 640]) < 0.05
+    # the command forms a Perseverance pick can take: ROVER only (no site frame, not a MER Navcam pixel)
+    from web.plan_geometry import designation_args
+
+    assert designation_args(d, "ROVER")[0] == "VTT_DESIGNATE_ROVER"
+    with pytest.raises(ValueError, match=r"VTT_DESIGNATE_IMAGE \(a Perseverance image.*; use ROVER$"):
+        designation_args(d, "IMAGE")
+    with pytest.raises(ValueError, match=r"no site-frame target .*; use ROVER$"):
+        designation_args(d, "SITE")
 
 
 def test_a_site_frame_designation_command_is_refused_without_a_site_target() -> None:
@@ -109,6 +117,9 @@ def test_a_site_frame_designation_command_is_refused_without_a_site_target() -> 
 
     d = {"p_rover_m": [2.0, 0.3, 0.4], "p_site_m": None, "site_frame_unavailable": "x.json: no rover attitude",
          "pixel": [640.0, 800.0], "range_m": 2.7, "pma_az_deg": None, "pma_el_deg": None}
-    with pytest.raises(ValueError, match="no site-frame target .*no rover attitude.*use ROVER or IMAGE"):
+    with pytest.raises(ValueError, match="no site-frame target .*no rover attitude.*; use ROVER$"):
         designation_args(d, "SITE")
+    with pytest.raises(ValueError, match="no PMA azimuth/elevation in its label; use ROVER$"):
+        designation_args(d, "IMAGE")
+    assert designation_args(d | {"pma_az_deg": 10.0, "pma_el_deg": -30.0}, "IMAGE")[0] == "VTT_DESIGNATE_IMAGE"
     assert designation_args(d, "ROVER")[0] == "VTT_DESIGNATE_ROVER"
