@@ -41,6 +41,8 @@ class ImagesPanel:
     server: viser.ViserServer
     state: AppState
     on_pick: PickFn
+    #: the 3D view's camera anchor (`SceneView.view_anchor`: rover position, target or None)
+    view_anchor: Callable[[], tuple[np.ndarray, np.ndarray | None]] | None = None
     low: Any = None
     high: Any = None
     zoom: Any = None
@@ -192,16 +194,12 @@ class ImagesPanel:
         if which == "Images":
             aspect = cam.aspect if cam.image_height else 16.0 / 9.0
             v = layout.image_view(aspect, image_aspect_hw=self.board_aspect_hw())
+        elif self.view_anchor is not None:
+            v = layout.scene_view(*self.view_anchor())
         else:
             with self.state.lock:
-                scene = self.state.scene
                 left = self.state.left
-            rover = view_pose(left.T_site_rover).translation_m if left is not None else np.zeros(3)
-            target = None
-            if scene is not None:
-                rover = np.asarray(scene.rover_start.translation_m, float)
-                target = np.asarray(scene.target.p_site_m, float)
-            v = layout.scene_view(rover, target)
+            v = layout.scene_view(view_pose(left.T_site_rover).translation_m if left is not None else np.zeros(3), None)
         apply_view(client, v)
 
 
@@ -214,9 +212,12 @@ def apply_view(client: Any, v: layout.ViewPose) -> None:
         cam.look_at = tuple(float(x) for x in v.look_at_m)
 
 
-def populate_images_panel(server: viser.ViserServer, state: AppState, on_pick: PickFn) -> ImagesPanel:
-    """The image planes and, in the current GUI container, the stretch and zoom controls."""
-    panel = ImagesPanel(server, state, on_pick)
+def populate_images_panel(server: viser.ViserServer, state: AppState, on_pick: PickFn, *,
+                          view_anchor: Callable[[], tuple[np.ndarray, np.ndarray | None]] | None = None,
+                          ) -> ImagesPanel:
+    """The image planes and, in the current GUI container, the stretch and zoom controls; `view_anchor`
+    places the 3D view's camera (`SceneView.view_anchor`)."""
+    panel = ImagesPanel(server, state, on_pick, view_anchor)
     gui = server.gui
     panel.info = add_markdown(gui, EMPTY)
     panel.low = gui.add_slider("Stretch low [%]", min=0.0, max=50.0, step=0.1, initial_value=state.stretch.low_pct,

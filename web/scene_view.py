@@ -107,6 +107,10 @@ class SceneView:
     #: was taken (a keep-out zone being placed) and designates nothing
     on_terrain_click: TerrainClickFn | None = None
     _terrain_mesh: Any = None
+    #: where the drawn terrain puts the rover: the open products' pose (`view_pose`) over their stereo
+    #: terrain, else the scene's start; the plan's target and goal are drawn from it
+    _rover_pose: Pose | None = None
+    _products_shown: bool = False
     _plan_shown: tuple[Any, ...] | None = None
 
     def draw_world(self) -> None:
@@ -129,6 +133,7 @@ class SceneView:
                 for name in ("/site/rocks", "/site/target"):
                     sc.remove_by_name(name)
             self._listen_for_clicks(handle, mesh)
+            self._rover_pose, self._products_shown = T_label, True
             self.set_rover(T_label, *self.pointing_at_target(T_label))
             log.info("3D view: the open products' terrain mesh, %d vertices, textured with the left image",
                      len(mesh.vertices))
@@ -157,6 +162,7 @@ class SceneView:
             top = np.asarray(scene.target.rock.top_site_m, float) - np.array([0.0, 0.0, 0.25])
             sc.add_label("/site/target/label", f"target rock ({scene.target.size_m * 100:.0f} cm, truth)",
                          position=top, anchor="bottom-center")
+        self._rover_pose, self._products_shown = scene.rover_start, False
         self.set_rover(scene.rover_start, *self.pointing_at_target(scene.rover_start))
 
     def _listen_for_clicks(self, handle: Any, mesh: Any) -> None:
@@ -198,6 +204,20 @@ class SceneView:
                 return None
             self._products_cache = (key, mesh)
         return self._products_cache[1], view_pose(lp.T_site_rover)
+
+    def view_anchor(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """Where the 3D view's camera goes: the drawn rover's position (view world) and what it looks at:
+        the scene's target rock over the scene's terrain, the current pick over the products' terrain."""
+        with self.state.lock:
+            scene = self.state.scene
+            pick = self.state.pick
+        T = self._rover_pose
+        if T is not None and self._products_shown:
+            d = pick.designation if pick is not None else None
+            return np.asarray(T.translation_m, float), (target_in_view(d)[0] if d else None)
+        if scene is None:
+            return np.zeros(3), None
+        return np.asarray(scene.rover_start.translation_m, float), np.asarray(scene.target.p_site_m, float)
 
     def pointing_at_target(self, T_site_rover: Pose) -> tuple[float, float]:
         with self.state.lock:
@@ -279,7 +299,9 @@ class SceneView:
             cmds = self.state.draft.effective_commands()
             scene = self.state.scene
             left = self.state.left
-        T = scene.rover_start if scene is not None else (view_pose(left.T_site_rover) if left is not None else None)
+        T = self._rover_pose
+        if T is None:  # the world is not drawn yet
+            T = scene.rover_start if scene is not None else (view_pose(left.T_site_rover) if left is not None else None)
         sc = self.server.scene
         if T is None or self.mast is None:
             return

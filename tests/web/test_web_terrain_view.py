@@ -4,6 +4,7 @@ stereo products' textured mesh."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -123,3 +124,29 @@ def test_a_site_frame_designation_command_is_refused_without_a_site_target() -> 
         designation_args(d, "IMAGE")
     assert designation_args(d | {"pma_az_deg": 10.0, "pma_el_deg": -30.0}, "IMAGE")[0] == "VTT_DESIGNATE_IMAGE"
     assert designation_args(d, "ROVER")[0] == "VTT_DESIGNATE_ROVER"
+
+
+@pytest.mark.slow
+def test_the_3d_view_of_open_products_centres_on_their_rover_not_the_scenes(tmp_path: Path, server: Any) -> None:
+    """With a Perseverance pair open (its terrain drawn in its rover frame) and the built-in scene loaded for
+    dry-runs, the plan's target and the 3D camera are placed from the products' rover, not the scene's."""
+    from tests.cli_run import vtt_json
+    from web.backend import designate, load_scene, read_product_file
+    from web.scene_view import SceneView
+    from web.state import AppState, Pick
+    from web.workspace import Workspace
+
+    r = vtt_json(["render", "default", "--rover", "m2020", "--seed", "0", "--out", str(tmp_path / "pair")])
+    state = AppState(Workspace(tmp_path / "ws"))
+    state.scene = load_scene("default")
+    state.left, state.right = read_product_file(r["left"], "left"), read_product_file(r["right"], "right")
+    view = SceneView(server, state)
+    view.draw_world()
+    assert view._products_shown and view._rover_pose is not None
+    np.testing.assert_allclose(view._rover_pose.translation_m, np.zeros(3))  # the products' rover frame
+    d = designate(state.left, state.right, (640.0, 800.0))
+    state.pick = Pick(pixel=(640.0, 800.0), product=state.left.name, designation=d)
+    rover, target = view.view_anchor()
+    np.testing.assert_allclose(rover, np.zeros(3))
+    assert target is not None
+    np.testing.assert_allclose(target, d["p_rover_m"])
