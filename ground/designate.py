@@ -21,7 +21,7 @@ from ground import m2020_products, msl_products
 from ground.advisor import advise_designation, rays_to_level_frame, sensor_noise_dn
 from ground.advisory import Advisory
 from ground.designate_pair import MatchingPair, matching_pair, pair_spec
-from ground.products import DETECTOR_FRAME_PX, NavcamProduct
+from ground.products import DETECTOR_FRAME_PX, NavcamProduct, site_and_drive
 from tracker.camera import CameraModel
 from tracker.errors import CameraModelError, FrameError, ProductError, TrackingError, VttError
 from tracker.frames import UnknownPose, azimuth_elevation
@@ -342,6 +342,14 @@ def _pose_change(left: NavcamProduct, right: NavcamProduct) -> tuple[float, floa
 
 
 def _check_same_pose(left: NavcamProduct, right: NavcamProduct, not_partner: str) -> None:
+    cl, cr = site_and_drive(left), site_and_drive(right)
+    if cl is not None and cr is not None and cl[0] != cr[0]:
+        raise DesignationError(f"{not_partner}: taken at site {cr[0]}, the left at site {cl[0]}")
+    attitude_unknown = isinstance(left.T_site_rover, UnknownPose) or isinstance(right.T_site_rover, UnknownPose)
+    if attitude_unknown and (cl is None or cl != cr):
+        # no attitude to compare: one rover position is what the records' counters say
+        raise DesignationError(f"{not_partner}: without a rover attitude the two must name one rover position "
+                               f"(site, drive); here {cl} and {cr}")
     moved_m, turned_deg = _pose_change(left, right)
     if moved_m > PARTNER_POSE_TOL_M or turned_deg > PARTNER_ANGLE_TOL_DEG:
         raise DesignationError(

@@ -671,6 +671,17 @@ def label_motion_counter(label: Any, where: Any) -> tuple[int, ...]:
     return tuple(int(v) for v in raw)
 
 
+def site_and_drive(product: NavcamProduct) -> tuple[int, int] | None:
+    """The rover position an image was taken at, as its counters: (site, drive), the first two of MER's
+    and MSL's ROVER_MOTION_COUNTER or a Perseverance record's `site` and `drive`. A new site starts a new
+    SITE_FRAME; None where the product gives neither."""
+    if product.source_format == m2020_products.SOURCE_FORMAT:
+        site, drive = product.label.get("site"), product.label.get("drive")
+        return None if site is None or drive is None else (int(site), int(drive))
+    counter = label_motion_counter(product.label, product.path)
+    return (counter[0], counter[1]) if len(counter) >= 2 else None
+
+
 def _checked_time(v: Any, where: str) -> str | None:
     """The local true solar time as text, refused unless a valid clock time (25:61:61 is not)."""
     text = _time_text(v)

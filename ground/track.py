@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from ground.designate import Designation, designate_left_only, designate_stereo
-from ground.products import NavcamProduct
+from ground.products import NavcamProduct, site_and_drive
 from tracker.camera import CameraModel
 from tracker.errors import CameraModelError, FrameError, TrackingError
 from tracker.frames import Pose
@@ -99,19 +99,23 @@ def _designate(a: NavcamProduct, pixel_xy: tuple[float, float], right: NavcamPro
 
 
 def rover_motion(a: NavcamProduct, b: NavcamProduct) -> Pose:
-    """T_a_b: B's rover frame in A's (the rover's motion between the two images). Where a product gives no
-    rover attitude (a Perseverance raw-image record) the motion is known only when both records name one
-    rover position (the same site and drive counters: the identity); else `TrackingError` naming both."""
+    """T_a_b: B's rover frame in A's (the rover's motion between the two images), through their poses in
+    one site frame. Images of two sites (their site counters differ) are refused: each pose is in its own
+    site's frame, and the tool does not chain one site frame to the next. Where a product gives no rover
+    attitude (a Perseverance raw-image record) the motion is known only when both records name one rover
+    position (the same site and drive counters: the identity); else `TrackingError` naming both."""
+    ca, cb = site_and_drive(a), site_and_drive(b)
+    if ca is not None and cb is not None and ca[0] != cb[0]:
+        raise TrackingError(f"{a.path} was taken at site {ca[0]} and {b.path} at site {cb[0]}: their poses are in "
+                            "two site frames, and a handoff is made within one site")
     try:
         return a.T_site_rover.inverse().compose(b.T_site_rover)
     except FrameError as err:
-        counters = [(p.label.get("site"), p.label.get("drive")) if isinstance(p.label, dict) else (None, None)
-                    for p in (a, b)]
-        if None not in counters[0] and counters[0] == counters[1]:
+        if ca is not None and ca == cb:
             return Pose.identity()
         raise TrackingError(f"the rover's motion from {a.path} to {b.path} is not known ({err}); without an "
                             f"attitude a handoff is made between images of one rover position (the same site "
-                            f"and drive; here {counters[0]} and {counters[1]})") from err
+                            f"and drive; here {ca} and {cb})") from err
 
 
 def plane_template(a: NavcamProduct, b: NavcamProduct, p_rover_a: np.ndarray, pred_xy: tuple[float, float],

@@ -6,6 +6,7 @@ Navcam pick to the front Hazcam of the same rover position (one site and drive: 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -167,3 +168,30 @@ def test_the_browsers_two_step_pick_gives_the_command_lines_answer(pair: tuple[s
         assert np.allclose(web["p_rover_m"], cli["p_rover_m"])
         compared += 1
     assert compared >= 4
+
+
+@pytest.mark.parametrize(("edit", "why"), [
+    ({"drive": 250}, r"one rover position \(site, drive\); here \(1, 0\) and \(1, 250\)"),
+    ({"site": 4, "drive": 250}, "taken at site 4, the left at site 1"),
+    ({"drive": None}, r"here \(1, 0\) and None"),
+])
+def test_a_right_record_of_another_rover_position_is_not_the_partner(pair: tuple[str, dict], tmp_path: Path,
+                                                                     edit: dict, why: str,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """Without a rover attitude, two records are one stereo pair only where they name one rover position:
+    the same site and drive counters (a turn in place or a new site barely changes `xyz`)."""
+    import shutil
+
+    camera, rendered = pair
+    if camera != "navcam":
+        pytest.skip("one camera shows it")
+    right = Path(rendered["right"])
+    meta = right.with_name(right.stem + "-metadata.json")
+    moved = tmp_path / right.name
+    shutil.copy(right, moved)
+    record = {k: v for k, v in {**json.loads(meta.read_text()), **edit}.items() if v is not None}
+    (tmp_path / meta.name).write_text(json.dumps(record))
+    code = main(["designate", "--left", rendered["left"], "--right", str(moved), "--pixel", "640", "800", "--json"])
+    err = capsys.readouterr().err
+    assert code != 0 and "is not the stereo partner" in err
+    assert re.search(why, err), err

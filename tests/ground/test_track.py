@@ -44,6 +44,22 @@ def _grid_handoff(a: NavcamProduct, b: NavcamProduct) -> dict[str, Any]:
             "ncc_above_07": float(np.mean(np.array(nccs) >= 0.7)), "mag": np.array(mags), "roll_deg": np.array(rolls)}
 
 
+def test_a_handoff_between_two_sites_is_refused_by_name(mer_edr_rslb) -> None:
+    """Each pose is in its own site's frame: images of two sites (ROVER_MOTION_COUNTER's first counter)
+    are not composed into a motion, which would put the target metres from where it is."""
+    from ground.track import rover_motion
+
+    edr, rslb = mer_edr_rslb
+    counter = list(edr.label["ROVER_MOTION_COUNTER"])
+    moved = dataclasses.replace(rslb, label={**dict(rslb.label), "ROVER_MOTION_COUNTER": [counter[0] + 1, *counter[1:]]})
+    np.testing.assert_allclose(rover_motion(edr, rslb).translation_m, 0.0, atol=1e-9)  # one site: composed
+    with pytest.raises(TrackingError, match=rf"taken at site {counter[0]} and .* at site {counter[0] + 1}: .*two "
+                                            "site frames"):
+        rover_motion(edr, moved)
+    with pytest.raises(TrackingError, match="two site frames"):
+        track_between(edr, (500.0, 700.0), moved, range_m=5.0)
+
+
 @pytest.mark.parametrize("direction", ["edr_to_rslb", "rslb_to_edr"])
 def test_handoff_between_the_real_edr_and_its_linearised_copy(mer_edr_rslb, direction: str) -> None:
     """Same image, same pose, two camera models (CAHVOR raw, CAHV resampled): the prediction through
