@@ -191,8 +191,8 @@ def _check_pixel(camera: CameraModel, pixel_xy: tuple[float, float], name: str) 
         raise DesignationError(f"pixel must be two finite numbers (x, y), got {pixel_xy!r}")
     if not bool(camera.contains(px)[0]):
         raise DesignationError(
-            f"pixel ({px[0]:g}, {px[1]:g}) is outside the {name} image: x must be in [0, {camera.width_px - 1}] "
-            f"and y in [0, {camera.height_px - 1}]")
+            f"pixel ({px[0]:g}, {px[1]:g}) is outside the {name} image: x must be in [-0.5, {camera.width_px - 0.5:g}] "
+            f"and y in [-0.5, {camera.height_px - 0.5:g}] (pixel centres at integers)")
     return px
 
 
@@ -677,7 +677,8 @@ def _check_ground_plane_known(left: NavcamProduct) -> None:
         return
     raise DesignationError(f"{left.path}: the left-image ground-plane range needs the rover frame's height above "
                            f"the ground, known here for MER ({GROUND_PLANE_Z_ROVER_M} m) and not for {rover} "
-                           f"product; give a range (--range-m) or the right image (--right)")
+                           f"product; give a range (`vtt designate --range-m`, the browser's \"Range, left image only\") or the "
+                           f"right image (`--right`, or the pair opened together)")
 
 
 def designate_left_only(left: NavcamProduct, pixel_xy: tuple[float, float], *, range_m: float | None = None,

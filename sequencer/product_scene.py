@@ -18,6 +18,7 @@ from sequencer.dictionary import describe_value
 from sequencer.issues import field_name
 from sequencer.scene_ref import OWN_FOLDER, ReadScope, shown_reference
 from tracker.errors import ProductError, SceneError
+from tracker.frames import UnknownPose
 from tracker.mars import DEFAULT_LATITUDE_DEG
 from tracker.sim.scene import Scene, Sun
 from tracker.support.safe_yaml import YamlRefusedError, load_yaml_file
@@ -154,6 +155,10 @@ def _read_products(path: Path, prods: Mapping[str, Any], scope: ReadScope) -> tu
             raise SceneError(f"{path}: field products.{key}: {err}") from err
 
     left = read("left", read_product)
+    if isinstance(left.T_site_rover, UnknownPose):  # a Perseverance raw-image record
+        raise SceneError(f"{path}: field products.left: {left.path} gives no rover attitude, and a world is "
+                         "built in the site frame; allowed: products whose labels carry the rover's pose "
+                         "(MER and Curiosity PDS3)")
     try:
         if "right" in prods:
             res = stereo_of_pair(left, read("right", read_product))

@@ -17,6 +17,7 @@ from typing import Any
 import viser
 
 from tracker.errors import VttError
+from tracker.frames import UnknownPose
 from web import backend, layout
 from web.board_fit import keep_board_fitted
 from web.dryrun_panel import DryRunPanel, populate_dryrun_panel
@@ -65,14 +66,16 @@ def load_images(state: AppState, left: str | Path | None = None, right: str | Pa
         lp = backend.read_product_file(left, "left")
         rp = backend.read_product_file(right, "right") if right is not None else None
         products_scene = None
-        if right is not None and rp is not None:  # the dry-runs run on the world of the pair the planner started the server with
+        # a world is built in the site frame: not from a record without the rover's attitude (Perseverance)
+        no_world = " (their records give no rover attitude)" if isinstance(lp.T_site_rover, UnknownPose) else ""
+        if right is not None and rp is not None and not no_world:  # the dry-runs fly the pair's world
             products_scene = backend.write_products_scene(state.workspace, left, right)
             with state.lock:
                 state.allowed_products = frozenset({Path(left).resolve(), Path(right).resolve()})
         note = ("products read by ground.products" + ("" if rp is not None else " (left only: no stereo)")
                 + ("; the 3D view shows their stereo terrain" if rp is not None else "")
                 + (f"; dry-runs run on their world ({products_scene}, lighting baked in)" if products_scene
-                   else f"; dry-runs use the simulated scene {state.scene_name!r}"))
+                   else f"; dry-runs use the simulated scene {state.scene_name!r}{no_world}"))
     else:
         out = state.workspace.resolve(f"{SCENE_PRODUCTS_DIR}/{state.scene_name}")
         lp, rp, note = backend.scene_pair(state.scene_name, out)

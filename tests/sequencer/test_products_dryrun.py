@@ -110,3 +110,17 @@ def test_a_scene_from_the_left_image_and_its_xyz_rdr(pair: dict):
     assert isinstance(scene, ProductScene) and scene.name == "from_xyz"
     # the true XYZ of the target's neighbourhood makes the target's ground: within a few cm of the truth
     assert abs(float(scene.terrain.surface_z_m(10.0, 0.4)) - (-0.44)) < 0.1
+
+
+def test_a_world_from_perseverance_records_is_refused_by_name(tmp_path: Path, realworld_data_dir: Path):
+    """A raw-image record gives no rover attitude; a products world is built in the site frame."""
+    import shutil
+
+    names = {}
+    for eye, stem in (("left", "NLF_0670_0726421423_362ECM_N0320604NCAM08111_01_095J01"),
+                      ("right", "NRF_0731_0731848568_991ECM_N0361610NCAM12731_04_195J01")):
+        for suffix in (".png", "-metadata.json"):
+            shutil.copy(realworld_data_dir / f"{stem}{suffix}", tmp_path / f"{stem}{suffix}")
+        names[eye] = f"{stem}.png"
+    with pytest.raises(SceneError, match=r"field products\.left: .*NLF_0670.*gives no rover attitude"):
+        load_world(_scene_file(tmp_path, names))

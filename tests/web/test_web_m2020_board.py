@@ -71,5 +71,18 @@ def test_a_click_on_the_plane_lands_on_its_pixel(board) -> None:  # type: ignore
 
 def test_a_ground_plane_pick_is_refused_by_the_unknown_rover_height(board) -> None:  # type: ignore[no-untyped-def]
     _, left = board
-    with pytest.raises(VttError, match=r"not for a Perseverance product; give a range \(--range-m\) or the right"):
+    with pytest.raises(VttError, match=r"not for a Perseverance product; give a range \(.*Range, left image only.*\) or the right image"):
         backend.designate_range(left, None, (644.0, 700.0))
+
+
+def test_a_perseverance_pair_leaves_the_dry_runs_on_the_simulated_scene(tmp_path: Path,
+                                                                        realworld_data_dir: Path) -> None:
+    """A products world is built in the site frame: the records give no rover attitude, so no products
+    scene is written for them and the note says why the dry-runs fly the simulated scene."""
+    from web.app import load_images
+
+    state = AppState(Workspace(tmp_path / "ws"))
+    nrf = "NRF_0731_0731848568_991ECM_N0361610NCAM12731_04_195J01"
+    note = load_images(state, realworld_data_dir / f"{NLF}.png", realworld_data_dir / f"{nrf}.png")
+    assert state.products_scene is None
+    assert "dry-runs use the simulated scene 'default' (their records give no rover attitude)" in note
