@@ -31,12 +31,17 @@ def test_string_keys_are_journalled_and_resumed_by_key(tmp_path: Path) -> None:
 
 
 def test_kept_pools_serve_two_calls_with_the_same_workers() -> None:
-    task = FaultyRun()
+    """The second call runs on the first call's pool: the same executor, and no more than its 2 worker
+    processes in both calls together. Each run sleeps 0.2 s so that both workers of a pool take runs: a
+    pool made anew for the second call would show its own two."""
+    task = FaultyRun(sleep_s=0.2)
     with R.ProcessPools() as pools:
         first = R.run_keys(task, {}, [0, 1, 2, 3], R.RunPlace("pool", workers=2, pools=pools))
+        pool = pools.get(2)
         second = R.run_keys(task, {}, [4, 5, 6, 7], R.RunPlace("pool", workers=2, pools=pools))
-    pids = {r["pid"] for r in first.rows.values()}
-    assert {r["pid"] for r in second.rows.values()} <= pids and len(pids) <= 2
+        assert pools.get(2) is pool
+    pids = {r["pid"] for r in first.rows.values()} | {r["pid"] for r in second.rows.values()}
+    assert len(pids) <= 2 and len(first.rows) == len(second.rows) == 4
 
 
 def test_a_kept_pool_broken_by_a_dead_worker_is_made_anew(tmp_path: Path) -> None:
