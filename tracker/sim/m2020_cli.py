@@ -7,9 +7,8 @@ import argparse
 from typing import Any
 
 from tracker.errors import TrackingError
+from tracker.sim.fixed_pair_cli import check_fixed_pair_args
 
-#: the options of `vtt render` that only the MER rig takes (its PMA, subframes and XYZ RDR)
-MER_ONLY_OPTIONS = (("subframe", "--subframe"), ("pma_az_deg", "--pma-az-deg"), ("pma_el_deg", "--pma-el-deg"))
 #: the record's site and drive of a simulated pair: the scene's start is the first position of a site
 SIM_SITE, SIM_DRIVE = 1, 0
 
@@ -18,16 +17,7 @@ def check_m2020_args(args: argparse.Namespace) -> None:
     """Refuse what the M2020 pair does not take, naming the option and what is allowed."""
     from tracker.sim.m2020_render import M2020_CAMERA_FILES
 
-    if args.camera not in M2020_CAMERA_FILES:
-        raise TrackingError(f"--camera {args.camera} is not allowed with --rover m2020; allowed: "
-                            f"{', '.join(M2020_CAMERA_FILES)}")
-    for attr, flag in MER_ONLY_OPTIONS:
-        if getattr(args, attr) is not None:
-            raise TrackingError(f"{flag} is not allowed with --rover m2020: the pair is rendered full-frame at "
-                                "its record's mast pointing")
-    if args.xyz:
-        raise TrackingError("--xyz is not allowed with --rover m2020: the true XYZ is always written, beside "
-                            "the pair (-simulation_truth_xyz.npy)")
+    check_fixed_pair_args(args, "m2020", M2020_CAMERA_FILES, "its record's mast pointing")
     if not 0 <= args.sol <= 9999:
         raise TrackingError(f"--sol {args.sol} is not allowed with --rover m2020; allowed 0..9999 (4 digits)")
 

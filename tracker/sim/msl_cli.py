@@ -7,9 +7,8 @@ import argparse
 from typing import Any
 
 from tracker.errors import TrackingError
+from tracker.sim.fixed_pair_cli import check_fixed_pair_args
 
-#: the options of `vtt render` that only the MER rig takes (its PMA and subframes)
-MER_ONLY_OPTIONS = (("subframe", "--subframe"), ("pma_az_deg", "--pma-az-deg"), ("pma_el_deg", "--pma-el-deg"))
 #: the motion counter of a simulated pair: the scene's start is the first position of site 1; the RSM
 #: counter 1, the mast at its one pointing (SITE, DRIVE, POSE, ARM, CHIMRA, DRILL, RSM, HGA, DRT, IC)
 SIM_MOTION_COUNTER = (1, 0, 0, 0, 0, 0, 1, 0, 0, 0)
@@ -20,16 +19,7 @@ def check_msl_args(args: argparse.Namespace) -> None:
     from tracker.sim.msl_render import MSL_CAMERA_FILES
     from tracker.sim.msl_writer import MAX_SOL
 
-    if args.camera not in MSL_CAMERA_FILES:
-        raise TrackingError(f"--camera {args.camera} is not allowed with --rover msl; allowed: "
-                            f"{', '.join(MSL_CAMERA_FILES)}")
-    for attr, flag in MER_ONLY_OPTIONS:
-        if getattr(args, attr) is not None:
-            raise TrackingError(f"{flag} is not allowed with --rover msl: the pair is rendered full-frame at "
-                                "its label's pointing")
-    if args.xyz:
-        raise TrackingError("--xyz is not allowed with --rover msl: the true XYZ is always written, beside "
-                            "the pair (-simulation_truth_xyz.npy)")
+    check_fixed_pair_args(args, "msl", MSL_CAMERA_FILES, "its label's pointing")
     if not 0 <= args.sol <= MAX_SOL:
         raise TrackingError(f"--sol {args.sol} is not allowed with --rover msl; allowed 0..{MAX_SOL} (the "
                             "product id's nine sclk digits)")
