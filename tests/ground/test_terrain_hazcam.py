@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests.cli_run import vtt_json
+from tests.ground.terrain_accuracy import PooledAccuracy
 
 pytestmark = pytest.mark.slow
 
@@ -49,10 +50,9 @@ def test_hazcam_stereo_within_4m_against_the_true_xyz(hazcam_runs: list[tuple[di
     """Relative XYZ error and coverage of the ground within 4 m, each rover's and pooled (printed)."""
     from ground.products import read_product
     from ground.scene_products import true_camera
-    from ground.terrain import range_relative_errors
     from ground.terrain_products import read_terrain_product
 
-    rel_all, n_ground, n_ok = [], 0, 0
+    acc = PooledAccuracy()
     for seed, (rendered, terrain) in zip(SEEDS, hazcam_runs, strict=True):
         left = read_product(rendered["left"])
         cam_true = true_camera(left)
@@ -68,16 +68,8 @@ def test_hazcam_stereo_within_4m_against_the_true_xyz(hazcam_runs: list[tuple[di
         body = ((p_rover[..., 0] < _BODY_X_M) & (np.abs(p_rover[..., 1]) < _BODY_Y_M)
                 & (p_rover[..., 2] < _BODY_Z_M))
         ground = truth.valid & (rng < NEAR_M) & ~body
-        rel = range_relative_errors(stereo.xyz_m("site"), stereo.valid & ground, t_site, ground, c_site)
-        ok = int(np.count_nonzero(stereo.valid & ground))
-        print(f"\nseed {seed}: median {100 * np.median(rel):.2f} %, p90 {100 * np.percentile(rel, 90):.2f} %, "
-              f"coverage {100 * ok / np.count_nonzero(ground):.1f} % of {np.count_nonzero(ground)} ground pixels")
-        rel_all.append(rel)
-        n_ground += int(np.count_nonzero(ground))
-        n_ok += ok
-    pool = np.concatenate(rel_all)
-    print(f"pooled over seeds {SEEDS}: median {100 * np.median(pool):.2f} %, p90 {100 * np.percentile(pool, 90):.2f} %, "
-          f"coverage {100 * n_ok / n_ground:.1f} %")
+        acc.add(seed, stereo.xyz_m("site"), stereo.valid, t_site, ground, c_site, "ground pixels")
+    pool, coverage = acc.pooled(SEEDS)
     assert np.median(pool) <= 0.01
     assert np.percentile(pool, 90) <= 0.03
-    assert n_ok / n_ground >= 0.80
+    assert coverage >= 0.80

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from tests.cli_run import vtt_json
+from tests.ground.terrain_accuracy import PooledAccuracy
 
 pytestmark = pytest.mark.slow
 
@@ -48,11 +49,10 @@ def test_terrain_of_the_pair_is_in_the_rover_frame(m2020_runs: list[tuple[dict, 
 def test_navcam_stereo_within_15m_against_the_true_xyz(m2020_runs: list[tuple[dict, dict]]):
     """Relative XYZ error (|p - p_true| / range) and coverage of the true surface within 15 m of the true
     left camera, rover frame, each rover's and pooled (printed)."""
-    from ground.terrain import range_relative_errors
     from ground.terrain_products import read_terrain_product
     from tracker.camera import CameraModel
 
-    rel_all, n_ground, n_ok = [], 0, 0
+    acc = PooledAccuracy()
     for seed, (rendered, terrain) in zip(SEEDS, m2020_runs, strict=True):
         truth = json.loads(Path(rendered["truth"]).read_text())
         cam_true = CameraModel.from_dict(truth["true_camera"]["left"])
@@ -62,17 +62,8 @@ def test_navcam_stereo_within_15m_against_the_true_xyz(m2020_runs: list[tuple[di
         stereo = read_terrain_product(terrain["xyz"])
         rng = np.linalg.norm(t_rover - cam_true.C, axis=-1)
         near = truth_valid & (rng < NEAR_M)
-        rel = range_relative_errors(stereo.xyz_m("rover"), stereo.valid & near, t_rover, near, cam_true.C)
-        ok = int(np.count_nonzero(stereo.valid & near))
-        print(f"\nseed {seed}: median {100 * np.median(rel):.2f} %, p90 {100 * np.percentile(rel, 90):.2f} %, "
-              f"coverage {100 * ok / np.count_nonzero(near):.1f} % of {np.count_nonzero(near)} pixels within "
-              f"{NEAR_M:g} m")
-        rel_all.append(rel)
-        n_ground += int(np.count_nonzero(near))
-        n_ok += ok
-    pool = np.concatenate(rel_all)
-    print(f"pooled over seeds {SEEDS}: median {100 * np.median(pool):.2f} %, p90 "
-          f"{100 * np.percentile(pool, 90):.2f} %, coverage {100 * n_ok / n_ground:.1f} %")
+        acc.add(seed, stereo.xyz_m("rover"), stereo.valid, t_rover, near, cam_true.C, f"pixels within {NEAR_M:g} m")
+    pool, coverage = acc.pooled(SEEDS)
     assert np.median(pool) <= 0.01
     assert np.percentile(pool, 90) <= 0.03
-    assert n_ok / n_ground >= 0.80
+    assert coverage >= 0.80

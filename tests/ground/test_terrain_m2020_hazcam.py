@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from tests.cli_run import vtt_json
+from tests.ground.terrain_accuracy import PooledAccuracy
 
 pytestmark = pytest.mark.slow
 
@@ -23,11 +24,10 @@ _BODY_X_M, _BODY_Y_M, _BODY_Z_M = 0.75, 0.70, 0.25
 
 def _pooled(runs: list[tuple[dict, dict]]) -> tuple[np.ndarray, float]:
     """Relative XYZ errors of every run's ground pixels within NEAR_M, pooled, and the coverage; each printed."""
-    from ground.terrain import range_relative_errors
     from ground.terrain_products import read_terrain_product
     from tracker.camera import CameraModel
 
-    rel_all, n_near, n_ok = [], 0, 0
+    acc = PooledAccuracy()
     for seed, (rendered, terrain) in zip(SEEDS, runs, strict=True):
         truth = json.loads(Path(rendered["truth"]).read_text())
         cam_true = CameraModel.from_dict(truth["true_camera"]["left"])
@@ -36,17 +36,8 @@ def _pooled(runs: list[tuple[dict, dict]]) -> tuple[np.ndarray, float]:
         body = (t[..., 0] < _BODY_X_M) & (np.abs(t[..., 1]) < _BODY_Y_M) & (t[..., 2] < _BODY_Z_M)
         near = np.any(t != 0.0, axis=-1) & (np.linalg.norm(t - cam_true.C, axis=-1) < NEAR_M) & ~body
         stereo = read_terrain_product(terrain["xyz"])
-        rel = range_relative_errors(stereo.xyz_m("rover"), stereo.valid & near, t, near, cam_true.C)
-        ok = int(np.count_nonzero(stereo.valid & near))
-        print(f"\nseed {seed}: median {100 * np.median(rel):.2f} %, p90 {100 * np.percentile(rel, 90):.2f} %, "
-              f"coverage {100 * ok / np.count_nonzero(near):.1f} % of {np.count_nonzero(near)} ground pixels")
-        rel_all.append(rel)
-        n_near += int(np.count_nonzero(near))
-        n_ok += ok
-    pool = np.concatenate(rel_all)
-    print(f"pooled over seeds {SEEDS}: median {100 * np.median(pool):.2f} %, p90 {100 * np.percentile(pool, 90):.2f} %, "
-          f"coverage {100 * n_ok / n_near:.1f} %")
-    return pool, n_ok / n_near
+        acc.add(seed, stereo.xyz_m("rover"), stereo.valid, t, near, cam_true.C, "ground pixels")
+    return acc.pooled(SEEDS)
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tests.cli_run import vtt_json
+from tests.ground.terrain_accuracy import PooledAccuracy
 
 pytestmark = pytest.mark.slow
 
@@ -48,10 +49,9 @@ def _pooled_errors(runs: list[tuple[dict, dict]], near_m: float, *, body: bool) 
     true left camera (`body`: the rover's own body left out), pooled, and the coverage; each run printed."""
     from ground.products import read_product
     from ground.scene_products import true_camera
-    from ground.terrain import range_relative_errors
     from ground.terrain_products import read_terrain_product
 
-    rel_all, n_near, n_ok = [], 0, 0
+    acc = PooledAccuracy()
     for seed, (rendered, terrain) in zip(SEEDS, runs, strict=True):
         left = read_product(rendered["left"])
         cam_true = true_camera(left)
@@ -62,18 +62,8 @@ def _pooled_errors(runs: list[tuple[dict, dict]], near_m: float, *, body: bool) 
             near &= ~((t_rover[..., 0] < _BODY_X_M) & (np.abs(t_rover[..., 1]) < _BODY_Y_M)
                       & (t_rover[..., 2] < _BODY_Z_M))
         stereo = read_terrain_product(terrain["xyz"])
-        rel = range_relative_errors(stereo.xyz_m("rover"), stereo.valid & near, t_rover, near, cam_true.C)
-        ok = int(np.count_nonzero(stereo.valid & near))
-        print(f"\nseed {seed}: median {100 * np.median(rel):.2f} %, p90 {100 * np.percentile(rel, 90):.2f} %, "
-              f"coverage {100 * ok / np.count_nonzero(near):.1f} % of {np.count_nonzero(near)} pixels within "
-              f"{near_m:g} m")
-        rel_all.append(rel)
-        n_near += int(np.count_nonzero(near))
-        n_ok += ok
-    pool = np.concatenate(rel_all)
-    print(f"pooled over seeds {SEEDS}: median {100 * np.median(pool):.2f} %, p90 "
-          f"{100 * np.percentile(pool, 90):.2f} %, coverage {100 * n_ok / n_near:.1f} %")
-    return pool, n_ok / n_near
+        acc.add(seed, stereo.xyz_m("rover"), stereo.valid, t_rover, near, cam_true.C, f"pixels within {near_m:g} m")
+    return acc.pooled(SEEDS)
 
 
 def test_navcam_stereo_within_15m_against_the_true_xyz(navcam_runs: list[tuple[dict, dict]]) -> None:
