@@ -41,13 +41,12 @@ def ellipsoid_mesh(center_m: Any, cov_m2: Any, *, n_sigma: float = 3.0, subdivis
     An icosphere scaled by the radii and rotated by the eigenvectors; radii below `min_radius_m` are
     raised to it so a degenerate covariance still draws.
     """
-    import trimesh  # heavy import kept out of module import time
+    from tracker.sim.triangle_mesh import icosphere
 
     radii, R = ellipsoid_axes(cov_m2, n_sigma)
     radii = np.maximum(radii, min_radius_m)
-    sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    v = np.asarray(sphere.vertices, dtype=float)
-    verts = (v * radii) @ R.T + np.asarray(center_m, dtype=float).reshape(1, 3)
+    sphere = icosphere(subdivisions)
+    verts = (sphere.vertices * radii) @ R.T + np.asarray(center_m, dtype=float).reshape(1, 3)
     return verts.astype(np.float32), np.asarray(sphere.faces, dtype=np.uint32)
 
 

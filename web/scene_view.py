@@ -69,11 +69,10 @@ def terrain_grid(scene: Any, cell_m: float = TERRAIN_CELL_M) -> tuple[np.ndarray
 def rock_blobs(rocks: Any, *, min_size_m: float = ROCK_MIN_SIZE_M, subdivisions: int = 1,
                ) -> tuple[np.ndarray, np.ndarray]:
     """Low-poly ellipsoids (one per rock of at least `min_size_m`) merged into one mesh, site frame."""
-    import trimesh
+    from tracker.sim.triangle_mesh import icosphere
 
-    unit = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    uv = np.asarray(unit.vertices, dtype=float)
-    uf = np.asarray(unit.faces, dtype=np.int64)
+    unit = icosphere(subdivisions)
+    uv, uf = unit.vertices, unit.faces
     verts, faces = [], []
     offset = 0
     for r in rocks:

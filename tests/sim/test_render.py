@@ -7,11 +7,11 @@ import dataclasses
 import cv2
 import numpy as np
 import pytest
-import trimesh
 
 from tracker.daylight import level_shadow_brightness_ratio, skylight_to_beam
 from tracker.errors import SceneError, TrackingError
 from tracker.frames import Pose
+from tracker.sim import embree_mesh
 from tracker.sim.render import Renderer, benchmark_render, look_at_target
 from tracker.sim.scene import OBJECT_ROVER, OBJECT_SKY, OBJECT_TARGET
 from tracker.subframe import subframe_origin
@@ -48,7 +48,7 @@ def full_pair(default_renderer):
 
 
 def test_renderer_refuses_to_run_without_embree(default_scene, monkeypatch) -> None:
-    monkeypatch.setattr(trimesh.ray, "has_embree", False)
+    monkeypatch.setattr(embree_mesh, "embree_installed", lambda: False)
     with pytest.raises(SceneError, match="pip install embreex"):
         Renderer(default_scene)
 
@@ -219,7 +219,7 @@ def test_cast_shadows_fall_on_the_anti_sun_side_of_rocks(shadow_renderer, shadow
     T = scene.rover_start
     sun = scene.sun.direction_site()
     away = -sun[:2] / np.linalg.norm(sun[:2])
-    ray = scene.mesh.ray  # trimesh's own Embree intersector, independent of the renderer's
+    ray = scene.mesh.to_trimesh().ray  # trimesh's own Embree intersector, independent of the renderer's
     checked = 0
     for rock in sorted(scene.rocks, key=lambda r: -r.height_m):
         c = rock.center_site_m[:2]
@@ -256,7 +256,7 @@ def test_rover_shadow_lands_on_the_ground_on_the_anti_sun_side(shadow_scene, opt
     sun = scene.sun.direction_site()
     away = -sun[:2] / np.linalg.norm(sun[:2])
     side = np.array([-away[1], away[0]])
-    ray = scene.mesh.ray
+    ray = scene.mesh.to_trimesh().ray
     o = T.translation_m[:2]
 
     def ground(xy: np.ndarray) -> np.ndarray:

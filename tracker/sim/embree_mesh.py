@@ -1,30 +1,36 @@
-"""Triangle meshes in Embree (through embreex, as trimesh uses it) for the renderer: one mesh with its
-per-hit arrays, and the rover's own body, whose PMA head turns without a rebuild.
+"""Triangle meshes in Embree (through embreex) for the renderer: one mesh with its per-hit arrays, and
+the rover's own body, whose PMA head turns without a rebuild.
 """
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
-import trimesh
 
 from tracker.errors import SceneError
+from tracker.sim.triangle_mesh import TriangleMesh
+
+
+def embree_installed() -> bool:
+    return importlib.util.find_spec("embreex") is not None
 
 
 def require_embree() -> None:
     """Refuse to go on without Embree, naming the package to install."""
-    if not trimesh.ray.has_embree:
-        raise SceneError("the simulator needs Embree ray casting: `pip install embreex` (trimesh's pure-Python "
-                         "ray engine is thousands of times slower and is not used)")
+    if not embree_installed():
+        raise SceneError("the simulator needs Embree ray casting: `pip install embreex` (a pure-Python "
+                         "ray engine would be thousands of times slower and is not used)")
 
 
 class EmbreeMesh:
-    """One mesh in an Embree scene (through embreex, as trimesh uses it) plus its per-hit arrays.
+    """One mesh in an Embree scene (through embreex) plus its per-hit arrays.
 
     Vertices go to Embree in float32 relative to the mesh's lower corner, scaled to about 100 units,
     for precision; hit distances come back in metres.
     """
 
-    def __init__(self, mesh: trimesh.Trimesh) -> None:
+    def __init__(self, mesh: TriangleMesh) -> None:
         require_embree()
         from embreex import mesh_construction, rtcore_scene
 
@@ -102,7 +108,7 @@ class RoverBodyMeshes:
     static : rover-frame mesh; head : head-frame mesh; pivot_rover_m : (3,) the head's pivot, rover frame
     """
 
-    def __init__(self, static: trimesh.Trimesh, head: trimesh.Trimesh, pivot_rover_m: np.ndarray) -> None:
+    def __init__(self, static: TriangleMesh, head: TriangleMesh, pivot_rover_m: np.ndarray) -> None:
         self.static = EmbreeMesh(static)
         self.head = EmbreeMesh(head)
         self.pivot_rover_m = np.asarray(pivot_rover_m, dtype=np.float64).reshape(3)

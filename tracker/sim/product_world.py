@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from tracker.camera import CameraModel
 from tracker.errors import SceneError
@@ -31,6 +30,7 @@ from tracker.sim.scene import (
     Target,
 )
 from tracker.sim.terrain import Terrain, TerrainSpec
+from tracker.sim.triangle_mesh import TriangleMesh
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,14 +222,14 @@ class ProductScene(Scene):
         return np.where(inside, self.known[np.clip(i, 0, n - 1), np.clip(j, 0, n - 1)], False)
 
     @functools.cached_property
-    def _mesh_and_ids(self) -> tuple[trimesh.Trimesh, np.ndarray]:
+    def _mesh_and_ids(self) -> tuple[TriangleMesh, np.ndarray]:
         # the terrain alone: rocks are in the heightfield; its faces around the target are the target
         v, f = self.terrain.mesh_arrays()
         centroid = v[f].mean(axis=1)
         r = np.hypot(centroid[:, 0] - self.target.p_site_m[0], centroid[:, 1] - self.target.p_site_m[1])
         ids = np.where(r <= 0.5 * self.target.size_m, OBJECT_TARGET, OBJECT_TERRAIN).astype(np.int32)
         ids.setflags(write=False)
-        return trimesh.Trimesh(v, f, process=False), ids
+        return TriangleMesh(v, f), ids
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Ray-cast Navcam images of a simulated scene with Embree (trimesh + embreex), as the rover sees them.
+"""Ray-cast Navcam images of a simulated scene with Embree (embreex), as the rover sees them.
 
 One ray per pixel from the CAHVOR models, Lambertian shading with cast shadows (terrain, rocks and the
 rover's own body and mast at its true pose), sky ambient, solid procedural albedo, auto exposure,
@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from tracker.camera import CameraModel
 from tracker.daylight import OPTICAL_DEPTH, SKYLIGHT_TO_BEAM, diffuse_irradiance, skylight_to_beam
@@ -38,6 +37,7 @@ from tracker.sim.scene import (
     scene_rover,
 )
 from tracker.sim.texture import SurfaceTextures
+from tracker.sim.triangle_mesh import TriangleMesh
 from tracker.subframe import subframe_origin
 
 ProgressFn = Callable[[int, int], None]
@@ -282,7 +282,7 @@ class Renderer:
         self._tiles_done: list[np.ndarray | None] = [None, None]
         self._full_models = self.mast.cameras(0.0, 0.0)
         self._rover_cache: tuple[tuple[float, float], PosedRoverBody] | None = None
-        self._rover_static: trimesh.Trimesh | None = None
+        self._rover_static: TriangleMesh | None = None
         self._rover_meshes: RoverBodyMeshes | None = None
         # rays of the other cameras (Pancam, the VO pair, Autonav's wedges), kept across their pointings
         self._camera_rays = CameraRayCache()

@@ -9,14 +9,11 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tracker.sim.terrain import Terrain
-
-if TYPE_CHECKING:  # trimesh (and the scipy it pulls in) loads only where a mesh is built
-    import trimesh
+from tracker.sim.triangle_mesh import TriangleMesh, icosphere
 
 _SINK_M = 0.01
 
@@ -62,21 +59,17 @@ class Rock:
         """(3,) the top of the rock above its centre point."""
         return self.center_site_m - np.array([0.0, 0.0, 0.5 * self.height_m])
 
-    def mesh(self) -> trimesh.Trimesh:
-        import trimesh
-
-        return trimesh.Trimesh(self.vertices_site_m, self.faces, process=False)
+    def mesh(self) -> TriangleMesh:
+        return TriangleMesh(self.vertices_site_m, self.faces)
 
 
 @functools.lru_cache(maxsize=8)
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     """The unit icosphere's (vertices, faces), read-only: built once per subdivision level, as every
     rock starts from it (building it for each rock would take about half of a scene's load time, 1000 rocks)."""
-    import trimesh
-
-    sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
-    v = np.asarray(sphere.vertices, dtype=float).copy()
-    f = np.asarray(sphere.faces, dtype=np.int64).copy()
+    sphere = icosphere(subdivisions)
+    v = sphere.vertices.copy()
+    f = sphere.faces.copy()
     v.setflags(write=False)
     f.setflags(write=False)
     return v, f

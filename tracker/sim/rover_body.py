@@ -8,16 +8,20 @@ camera centres so it never blocks their view forward.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tracker.frames import Pose
 from tracker.mast import NavcamMast
 from tracker.sim.terrain import Terrain
+from tracker.sim.triangle_mesh import TriangleMesh, box, concatenate, cylinder
 
-if TYPE_CHECKING:  # trimesh (and the scipy it pulls in) loads only where a mesh is built
-    import trimesh
+# A wheel is a cylinder about +Z turned a quarter turn about +X, so that its axle runs along the rover's
+# Y; (4, 4) homogeneous, cos(pi/2) as numpy gives it
+_AXLE_FROM_CYLINDER = np.array([[1.0, 0.0, 0.0, 0.0],
+                                [0.0, np.cos(np.pi / 2), -np.sin(np.pi / 2), 0.0],
+                                [0.0, np.sin(np.pi / 2), np.cos(np.pi / 2), 0.0],
+                                [0.0, 0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
@@ -70,53 +74,37 @@ class RoverBody:
         origin = np.array([foot_xy[0], foot_xy[1], foot_z]) - self.origin_height_m * n_down
         return Pose(R, origin)
 
-    def mesh_static(self, mast: NavcamMast) -> trimesh.Trimesh:
+    def mesh_static(self, mast: NavcamMast) -> TriangleMesh:
         """The parts that do not move with the PMA (rover frame): deck, solar panels, wheels, mast post."""
-        import trimesh
-
-        parts: list[trimesh.Trimesh] = []
-        for box in (self.deck_m, self.panels_m):
-            x0, x1, y0, y1, z0, z1 = box
-            b = trimesh.creation.box(extents=(x1 - x0, y1 - y0, z1 - z0))
-            b.apply_translation(((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
-            parts.append(b)
+        parts: list[TriangleMesh] = []
+        for extent in (self.deck_m, self.panels_m):
+            x0, x1, y0, y1, z0, z1 = extent
+            parts.append(box((x1 - x0, y1 - y0, z1 - z0)).translated(((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2)))
         wz = self.origin_height_m - self.wheel_radius_m
+        wheel = cylinder(self.wheel_radius_m, self.wheel_width_m, 16).transformed(_AXLE_FROM_CYLINDER)
         for wx, wy in self.wheel_xy_m:
-            w = trimesh.creation.cylinder(radius=self.wheel_radius_m, height=self.wheel_width_m, sections=16)
-            w.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, (1, 0, 0)))
-            w.apply_translation((wx, wy, wz))
-            parts.append(w)
+            parts.append(wheel.translated((wx, wy, wz)))
         # mast post from the panels up to just below the elevation pivot
         px, py = mast.axis_xy_m
         z_top = mast.pivot_z_m + 0.06
         z_bot = self.panels_m[4]
-        post = trimesh.creation.cylinder(radius=self.mast_radius_m, height=abs(z_bot - z_top), sections=12)
-        post.apply_translation((px, py, 0.5 * (z_top + z_bot)))
-        parts.append(post)
-        mesh = trimesh.util.concatenate(parts)
-        assert isinstance(mesh, trimesh.Trimesh)
-        return mesh
+        post = cylinder(self.mast_radius_m, abs(z_bot - z_top), 12)
+        parts.append(post.translated((px, py, 0.5 * (z_top + z_bot))))
+        return concatenate(parts)
 
     @staticmethod
-    def head_box_head_frame(mast: NavcamMast) -> trimesh.Trimesh:
+    def head_box_head_frame(mast: NavcamMast) -> TriangleMesh:
         """The camera bar in the head frame (origin at the elevation pivot), behind the camera centres."""
-        import trimesh
-
-        head = trimesh.creation.box(extents=(0.08, 0.30, 0.08))
-        head.apply_translation((mast.camera_forward_m - 0.07, 0.0, mast.camera_down_m + 0.01))
-        return head
+        return box((0.08, 0.30, 0.08)).translated((mast.camera_forward_m - 0.07, 0.0, mast.camera_down_m + 0.01))
 
     def mesh_rover(self, mast: NavcamMast, az_rad: float, el_rad: float,
-                   static: trimesh.Trimesh | None = None) -> trimesh.Trimesh:
+                   static: TriangleMesh | None = None) -> TriangleMesh:
         """The body, wheels, mast post and camera bar (rover frame) for a PMA pointing.
 
         static : `mesh_static(mast)` when the caller keeps it (it does not depend on the pointing)
         """
-        import trimesh
-
         body = static if static is not None else self.mesh_static(mast)
         head = self.head_box_head_frame(mast)
-        v_head = np.asarray(head.vertices) @ mast.head_rotation(az_rad, el_rad).T + mast.pivot_rover_m()
-        vertices = np.concatenate([np.asarray(body.vertices), v_head])
-        faces = np.concatenate([np.asarray(body.faces), np.asarray(head.faces) + len(body.vertices)])
-        return trimesh.Trimesh(vertices, faces, process=False)
+        v_head = head.vertices @ mast.head_rotation(az_rad, el_rad).T + mast.pivot_rover_m()
+        return TriangleMesh(np.concatenate([body.vertices, v_head]),
+                            np.concatenate([body.faces, head.faces + len(body.vertices)]))

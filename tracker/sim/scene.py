@@ -12,7 +12,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -25,10 +25,8 @@ from tracker.sim.error_sources import ErrorSources
 from tracker.sim.rocks import Corridor, KeepOut, Rock, RockScatter, make_rock, place_rocks
 from tracker.sim.rover_body import RoverBody
 from tracker.sim.terrain import Terrain, TerrainSpec
+from tracker.sim.triangle_mesh import TriangleMesh
 from tracker.support.safe_yaml import YamlRefusedError, load_yaml_file
-
-if TYPE_CHECKING:  # trimesh (and the scipy it pulls in) loads only where a mesh is built
-    import trimesh
 
 GENERIC_ROVER = "generic"
 #: a scene's `rover:` -> (the INSTRUMENT_HOST_ID its products are labelled with, its flight Navcam mast).
@@ -218,13 +216,11 @@ class Scene:
         return self.body.settle(self.terrain, x_m, y_m, yaw_rad)
 
     @functools.cached_property
-    def target_mesh(self) -> trimesh.Trimesh:
+    def target_mesh(self) -> TriangleMesh:
         return self.target.rock.mesh()
 
     @functools.cached_property
-    def _mesh_and_ids(self) -> tuple[trimesh.Trimesh, np.ndarray]:
-        import trimesh
-
+    def _mesh_and_ids(self) -> tuple[TriangleMesh, np.ndarray]:
         v_t, f_t = self.terrain.mesh_arrays()
         verts = [v_t, self.target.rock.vertices_site_m]
         faces = [f_t, self.target.rock.faces + len(v_t)]
@@ -235,14 +231,14 @@ class Scene:
             faces.append(rock.faces + offset)
             ids.append(np.full(len(rock.faces), OBJECT_FIRST_ROCK + i))
             offset += len(rock.vertices_site_m)
-        mesh = trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
+        mesh = TriangleMesh(np.concatenate(verts), np.concatenate(faces))
         face_ids = np.concatenate(ids).astype(np.int32)
         face_ids.setflags(write=False)
         return mesh, face_ids
 
     @property
-    def mesh(self) -> trimesh.Trimesh:
-        """Terrain + target + rocks as one trimesh (site frame), built on first use and cached."""
+    def mesh(self) -> TriangleMesh:
+        """Terrain + target + rocks as one mesh (site frame), built on first use and cached."""
         return self._mesh_and_ids[0]
 
     @property
