@@ -33,7 +33,7 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from tests.web.browser_harness import browser_context, free_port, open_ui  # noqa: E402
+from tests.web.browser_harness import browser_context, fill_and_send, free_port, open_ui  # noqa: E402
 
 WATCH = """marker => {
   window.__vttSeen = null;
@@ -187,8 +187,7 @@ def main(argv: list[str] | None = None) -> int:
                 start = state.drafts.analyser.computed
                 editor.get_by_role("button", name="Add command", exact=True).click()
                 field = editor.get_by_label("duration_s [s] *")
-                field.fill(str(7001 + k))
-                field.press("Enter")
+                fill_and_send(field, str(7001 + k))
                 editor.get_by_text(marker, exact=False).first.wait_for()  # the form's own view drawn
                 time.sleep(0.3)  # let the form's redraw settle: the clock is for the commit alone
                 for pg in pages:

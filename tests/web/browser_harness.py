@@ -180,6 +180,15 @@ def type_and_submit(field: Any, text: str) -> None:
     field.press("Enter")
 
 
+def fill_and_send(field: Any, text: str, *, enter: bool = True) -> None:
+    """Fill a field of a viser form and wait out the client's 50 ms throttle (see `type_and_submit`), so
+    the value reaches the server before the next key or click; then press Enter unless `enter` is False."""
+    field.fill(text)
+    time.sleep(KEY_DELAY_MS / 1000.0)
+    if enter:
+        field.press("Enter")
+
+
 def scene_canvas(pg: Any) -> dict[str, float]:
     """The bounding box of the 3D canvas (the largest canvas on the page; plots have small ones)."""
     boxes = [c.bounding_box() for c in pg.query_selector_all("canvas")]

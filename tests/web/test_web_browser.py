@@ -25,6 +25,7 @@ from tests.web.browser_harness import (
     REPO,
     SHOTS,
     UI_TIMEOUT_MS,
+    fill_and_send,
     require_chromium,
     saved_draft,
     scene_canvas,
@@ -148,9 +149,8 @@ def test_click_on_the_zoomed_crop_maps_through_the_crop(page: Any, served: dict[
     page.get_by_role("tab", name="Pick", exact=True).click()
     page.get_by_text("Pick an exact pixel").click()
     exact = (round(first["pixel"][0], 2), round(first["pixel"][1], 2))
-    page.get_by_label("x (sample) [px]").fill(f"{exact[0]:.2f}")
-    page.get_by_label("y (line) [px]").fill(f"{exact[1]:.2f}")
-    page.get_by_label("y (line) [px]").press("Enter")
+    fill_and_send(page.get_by_label("x (sample) [px]"), f"{exact[0]:.2f}", enter=False)
+    fill_and_send(page.get_by_label("y (line) [px]"), f"{exact[1]:.2f}")
     before = _picks(ws)["current"]["time_s"]
     page.get_by_role("button", name="Designate pixel", exact=True).click()
     again = _wait_for_new_pick(ws, before)
@@ -168,8 +168,7 @@ def test_the_sky_optical_depth_typed_goes_with_the_pick(page: Any, served: dict[
     page.get_by_role("tab", name="Pick", exact=True).click()
     page.get_by_text("Designation options").click()
     tau = page.get_by_label("Sky optical depth (tau)")
-    tau.fill("0.05")
-    tau.press("Enter")
+    fill_and_send(tau, "0.05")
     time.sleep(0.5)
     page.get_by_role("button", name="Designate pixel", exact=True).click()
     refused = _wait_for_new_pick(ws, first["time_s"])
@@ -177,8 +176,7 @@ def test_the_sky_optical_depth_typed_goes_with_the_pick(page: Any, served: dict[
     assert "sky optical depth = 0.05; allowed: an optical depth in [0.1, 6]" in refused["error"]
     page.get_by_text("allowed: an optical depth in [0.1, 6]", exact=False).first.wait_for()
     _shot(page, "03c_tau_refused")
-    tau.fill("0")
-    tau.press("Enter")
+    fill_and_send(tau, "0")
     time.sleep(0.5)
     page.get_by_role("button", name="Designate pixel", exact=True).click()
     again = _wait_for_new_pick(ws, refused["time_s"])
@@ -199,8 +197,7 @@ def test_build_download_and_validate_a_seq(page: Any, served: dict[str, Any]) ->
     page.get_by_text("VTT_DESIGNATE_IMAGE", exact=True).first.wait_for()
     page.get_by_role("button", name="Add command", exact=True).click()  # MOB_GOTO_VTT is preselected
     goal_x = page.get_by_label("goal_x_m [m] *")
-    goal_x.fill("-1")
-    goal_x.press("Enter")
+    fill_and_send(goal_x, "-1")
     page.get_by_text("no issues", exact=False).wait_for()
     _shot(page, "04_goto_form")
     page.get_by_role("button", name="Save step", exact=True).click()
@@ -367,9 +364,8 @@ def test_six_tabs_designating_at_once_each_see_their_own_pick(page: Any, served:
             fold = pg.get_by_text("Pick an exact pixel")
             if not pg.get_by_label("x (sample) [px]").is_visible():
                 fold.click()
-            pg.get_by_label("x (sample) [px]").fill(f"{x:.2f}")
-            pg.get_by_label("y (line) [px]").fill(f"{y:.2f}")
-            pg.get_by_label("y (line) [px]").press("Enter")
+            fill_and_send(pg.get_by_label("x (sample) [px]"), f"{x:.2f}", enter=False)
+            fill_and_send(pg.get_by_label("y (line) [px]"), f"{y:.2f}")
         for pg in pages:  # six clicks within a fraction of a second: the designations overlap
             pg.get_by_role("button", name="Designate pixel", exact=True).click()
         for k, (pg, (x, y)) in enumerate(zip(pages, pixels, strict=True)):

@@ -21,6 +21,7 @@ from tests.web.browser_harness import (
     REPO,
     SHOTS,
     chromium_context,
+    fill_and_send,
     open_ui,
     require_chromium,
     saved_draft,
@@ -157,8 +158,7 @@ def test_a_click_on_the_3d_terrain_places_a_keep_out_zone_that_fr_keepout_checks
     page.get_by_text("energy 18.5 of 60 Wh (31 %): ok", exact=False).wait_for()
     page.get_by_text("Keep-out zones", exact=True).click()  # the folder starts folded
     radius = page.get_by_label("Radius [m]")
-    radius.fill("0.5")
-    radius.press("Enter")
+    fill_and_send(radius, "0.5")
     page.get_by_role("button", name="Place a keep-out zone", exact=True).click()
     page.get_by_role("button", name=re.compile("Click the 3D terrain")).wait_for()
     page.get_by_role("button", name="3D", exact=True).click()

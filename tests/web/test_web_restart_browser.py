@@ -26,6 +26,7 @@ from tests.web.browser_harness import (
     UI_TIMEOUT_MS,
     Served,
     chromium_context,
+    fill_and_send,
     open_ui,
     require_chromium,
     serving,
@@ -50,8 +51,7 @@ def _open_wait_form(pg: Any, duration_s: int) -> None:
     pg.get_by_role("option", name="SEQ_WAIT", exact=True).click()
     pg.get_by_role("button", name="Add command", exact=True).click()
     field = pg.get_by_label("duration_s [s] *")
-    field.fill(str(duration_s))
-    field.press("Enter")
+    fill_and_send(field, str(duration_s))
     pg.get_by_text(f"duration_s={duration_s}", exact=False).first.wait_for()  # the form's own view
 
 
