@@ -244,5 +244,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-dry-run", action="store_true", help="skip the whole-process dry-run row (about 10 s)")
     p.add_argument("--no-table", action="store_true", help="skip issue 26's table of rows against their anchors")
     p.add_argument("--campaign", action="store_true",
-                   help="add the campaign row: 6 runs on 1 and then 2 local workers (minutes)")
+                   help="add the campaign rows: 6 runs on 1 and then 2 local workers, as the `vtt campaign` "
+                        "command and in this process (about a minute)")
     p.set_defaults(func=_handler)

@@ -7,7 +7,7 @@ interleaved so that other load on the machine hits both alike; the click-to-rang
 against the point-stereo search inside it; one sequence edit through parsing, validation, the timeline and
 the flight rules against reading the YAML; the sol-1100 visual-odometry dry-run as a whole process against
 bare Embree first hits on every primary ray its images took; and (`campaign=True`) a 6-run campaign on 1
-and 2 local workers.
+and 2 local workers, as the `vtt campaign` command and in this process.
 """
 
 from __future__ import annotations
@@ -166,20 +166,40 @@ def dry_run_row(embree_ms_per_ray: float) -> TableRow:
                        fig["rays_cast"] * embree_ms_per_ray, "<= 4 s")
 
 
-def campaign_row() -> TableRow:
-    """`vtt campaign sol1100_approach_mc --runs 6` (`run_campaign`) on 2 local workers against 1, in this
-    process (the 1-worker run is serial here, its imports already paid; the 2 workers are spawned). The
-    ratio is the 2-worker time over the 1-worker time: 0.5 is perfect scaling on 2 cores."""
+def campaign_command_s(workers: int) -> tuple[float, dict[str, Any]]:
+    """`vtt campaign sol1100_approach_mc --runs 6 --workers W` as a new process, as a planner runs it
+    (imports, the pool's start and its end included): its wall seconds and its JSON summary."""
+    cmd = [sys.executable, "-m", "web.cli", "campaign", str(shipped(CAMPAIGN)), "--runs", str(CAMPAIGN_RUNS),
+           "--workers", str(workers), "--json", "--no-progress"]
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)  # this process's environment
+    wall_s = time.perf_counter() - t0
+    summary = json.loads(out.stdout)
+    if summary["runs"] != CAMPAIGN_RUNS or summary["failed_runs"] or summary["stopped"]:
+        raise RuntimeError(f"the benchmark campaign ran {summary['runs']} of its {CAMPAIGN_RUNS} runs "
+                           f"(failed: {summary['failed_runs']}, stopped: {summary['stopped']})")
+    return wall_s, summary
+
+
+def campaign_rows() -> list[TableRow]:
+    """The campaign on 2 local workers against 1, twice: as the `vtt campaign` command (the issue's row:
+    each a new process, the 1-worker one serial in its own process), and by `run_campaign` in this process,
+    whose serial run finds the simulator's imports and memory already warm from the rows before it
+    while the 2 workers start cold. The ratio is the 2-worker time over the 1-worker time: 0.5 is perfect
+    scaling on 2 cores."""
     from sequencer.evaluation.campaign import CampaignExecution, load_spec, run_campaign
 
+    command = [1e3 * campaign_command_s(workers)[0] for workers in (1, 2)]
     spec = load_spec(shipped(CAMPAIGN))
-    walls = []
+    in_process = []
     for workers in (1, 2):
         t0 = time.perf_counter()
         run_campaign(spec, CAMPAIGN_RUNS, execution=CampaignExecution(workers=workers))
-        walls.append(1e3 * (time.perf_counter() - t0))
-    return TableRow.of(f"campaign sol1100_approach_mc, {CAMPAIGN_RUNS} runs, 2 workers", walls[1],
-                       "the same on 1 worker", walls[0], "<= 0.56 (>= 1.8x)")
+        in_process.append(1e3 * (time.perf_counter() - t0))
+    return [TableRow.of(f"`vtt campaign` sol1100_approach_mc, {CAMPAIGN_RUNS} runs, 2 workers, whole process",
+                        command[1], "the same command on 1 worker", command[0], "<= 0.56 (>= 1.8x)"),
+            TableRow.of(f"run_campaign in this process, {CAMPAIGN_RUNS} runs, 2 workers", in_process[1],
+                        "the same on 1 worker, serial in this warm process", in_process[0], "-")]
 
 
 def table(case: Any, repeats: int, render: dict[str, Any] | None, *, dry_run: bool = True,
@@ -193,5 +213,5 @@ def table(case: Any, repeats: int, render: dict[str, Any] | None, *, dry_run: bo
         rays = 2 * render["subframe_px"] ** 2
         rows.append(dry_run_row(render["embree_subframe_pair_ms"] / rays))
     if campaign:
-        rows.append(campaign_row())
+        rows.extend(campaign_rows())
     return [asdict(r) for r in rows]
