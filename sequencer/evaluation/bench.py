@@ -244,6 +244,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-dry-run", action="store_true", help="skip the whole-process dry-run row (about 10 s)")
     p.add_argument("--no-table", action="store_true", help="skip issue 26's table of rows against their anchors")
     p.add_argument("--campaign", action="store_true",
-                   help="add the campaign rows: 6 runs on 1 and then 2 local workers, as the `vtt campaign` "
-                        "command and in this process (about a minute)")
+                   help="add the campaign rows: `vtt campaign` on 1 and then 2 local workers, 6 runs and the "
+                        "campaign file's 20 (about 2 minutes)")
     p.set_defaults(func=_handler)

@@ -6,8 +6,8 @@ Rows: the shaded stereo pairs against bare Embree first hits on the same rays (i
 interleaved so that other load on the machine hits both alike; the click-to-range path the web pick calls
 against the point-stereo search inside it; one sequence edit through parsing, validation, the timeline and
 the flight rules against reading the YAML; the sol-1100 visual-odometry dry-run as a whole process against
-bare Embree first hits on every primary ray its images took; and (`campaign=True`) a 6-run campaign on 1
-and 2 local workers, as the `vtt campaign` command and in this process.
+bare Embree first hits on every primary ray its images took; and (`campaign=True`) the `vtt campaign`
+command on 1 and 2 local workers, with 6 runs and with the campaign file's own count.
 """
 
 from __future__ import annotations
@@ -166,40 +166,36 @@ def dry_run_row(embree_ms_per_ray: float) -> TableRow:
                        fig["rays_cast"] * embree_ms_per_ray, "<= 4 s")
 
 
-def campaign_command_s(workers: int) -> tuple[float, dict[str, Any]]:
-    """`vtt campaign sol1100_approach_mc --runs 6 --workers W` as a new process, as a planner runs it
-    (imports, the pool's start and its end included): its wall seconds and its JSON summary."""
-    cmd = [sys.executable, "-m", "web.cli", "campaign", str(shipped(CAMPAIGN)), "--runs", str(CAMPAIGN_RUNS),
-           "--workers", str(workers), "--json", "--no-progress"]
+def campaign_command_s(workers: int, runs: int | None) -> tuple[float, dict[str, Any]]:
+    """`vtt campaign sol1100_approach_mc --workers W` (`--runs N` unless None: the file's own count) as a
+    new process, as a planner runs it (imports, the pool's start and its end included): its wall seconds
+    and its JSON summary, which must hold every run."""
+    cmd = [sys.executable, "-m", "web.cli", "campaign", str(shipped(CAMPAIGN)), "--workers", str(workers),
+           "--json", "--no-progress", *([] if runs is None else ["--runs", str(runs)])]
     t0 = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, check=True)  # this process's environment
     wall_s = time.perf_counter() - t0
     summary = json.loads(out.stdout)
-    if summary["runs"] != CAMPAIGN_RUNS or summary["failed_runs"] or summary["stopped"]:
-        raise RuntimeError(f"the benchmark campaign ran {summary['runs']} of its {CAMPAIGN_RUNS} runs "
-                           f"(failed: {summary['failed_runs']}, stopped: {summary['stopped']})")
+    if summary["runs"] != summary["requested_runs"] or summary["failed_runs"] or summary["stopped"]:
+        raise RuntimeError(f"the benchmark campaign ran {summary['runs']} of its {summary['requested_runs']} "
+                           f"runs (failed: {summary['failed_runs']}, stopped: {summary['stopped']})")
     return wall_s, summary
 
 
 def campaign_rows() -> list[TableRow]:
-    """The campaign on 2 local workers against 1, twice: as the `vtt campaign` command (the issue's row:
-    each a new process, the 1-worker one serial in its own process), and by `run_campaign` in this process,
-    whose serial run finds the simulator's imports and memory already warm from the rows before it
-    while the 2 workers start cold. The ratio is the 2-worker time over the 1-worker time: 0.5 is perfect
-    scaling on 2 cores."""
-    from sequencer.evaluation.campaign import CampaignExecution, load_spec, run_campaign
-
-    command = [1e3 * campaign_command_s(workers)[0] for workers in (1, 2)]
-    spec = load_spec(shipped(CAMPAIGN))
-    in_process = []
-    for workers in (1, 2):
-        t0 = time.perf_counter()
-        run_campaign(spec, CAMPAIGN_RUNS, execution=CampaignExecution(workers=workers))
-        in_process.append(1e3 * (time.perf_counter() - t0))
-    return [TableRow.of(f"`vtt campaign` sol1100_approach_mc, {CAMPAIGN_RUNS} runs, 2 workers, whole process",
-                        command[1], "the same command on 1 worker", command[0], "<= 0.56 (>= 1.8x)"),
-            TableRow.of(f"run_campaign in this process, {CAMPAIGN_RUNS} runs, 2 workers", in_process[1],
-                        "the same on 1 worker, serial in this warm process", in_process[0], "-")]
+    """The `vtt campaign` command on 2 local workers against 1, each a new process (the 1-worker one runs
+    serially in its own process): the issue's 6 runs, and the campaign file's own count, over which
+    each process's start and warm-up spread. The ratio is the 2-worker time over the 1-worker time: 0.5
+    is perfect scaling on 2 cores."""
+    rows = []
+    for runs in (CAMPAIGN_RUNS, None):
+        walls, summary = {}, {}
+        for workers in (1, 2):
+            wall_s, summary = campaign_command_s(workers, runs)
+            walls[workers] = 1e3 * wall_s
+        rows.append(TableRow.of(f"`vtt campaign` sol1100_approach_mc, {summary['runs']} runs, 2 workers",
+                                walls[2], "the same command on 1 worker", walls[1], "<= 0.56 (>= 1.8x)"))
+    return rows
 
 
 def table(case: Any, repeats: int, render: dict[str, Any] | None, *, dry_run: bool = True,

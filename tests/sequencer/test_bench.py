@@ -79,12 +79,11 @@ def test_render_rows_pair_each_render_with_its_embree_floor() -> None:
     assert [round(r.ratio, 6) for r in rows] == [6.0, 5.0]
 
 
-def test_the_campaign_row_times_the_vtt_campaign_command_and_checks_it_finished(monkeypatch) -> None:
+def test_the_campaign_row_times_the_vtt_campaign_command_and_checks_it_finished() -> None:
     """The campaign row's timing is the `vtt campaign` command as a process, its JSON summary read back
     (one run here, the row's six take about 17 s)."""
     from sequencer.evaluation import bench_table
 
-    monkeypatch.setattr(bench_table, "CAMPAIGN_RUNS", 1)
-    wall_s, summary = bench_table.campaign_command_s(1)
+    wall_s, summary = bench_table.campaign_command_s(1, 1)
     assert summary["runs"] == 1 and summary["mode"] == "serial" and not summary["failed_runs"]
     assert wall_s > summary["wall_s"] > 0.0  # the process's start and end around the campaign's own time
