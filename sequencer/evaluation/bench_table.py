@@ -189,12 +189,9 @@ def campaign_rows() -> list[TableRow]:
     is perfect scaling on 2 cores."""
     rows = []
     for runs in (CAMPAIGN_RUNS, None):
-        walls, summary = {}, {}
-        for workers in (1, 2):
-            wall_s, summary = campaign_command_s(workers, runs)
-            walls[workers] = 1e3 * wall_s
+        (serial_s, _), (pool_s, summary) = (campaign_command_s(workers, runs) for workers in (1, 2))
         rows.append(TableRow.of(f"`vtt campaign` sol1100_approach_mc, {summary['runs']} runs, 2 workers",
-                                walls[2], "the same command on 1 worker", walls[1], "<= 0.56 (>= 1.8x)"))
+                                1e3 * pool_s, "the same command on 1 worker", 1e3 * serial_s, "<= 0.56 (>= 1.8x)"))
     return rows
 
 
