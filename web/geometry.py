@@ -1,6 +1,6 @@
 """Geometry the 3D view draws: uncertainty ellipsoids from covariances and camera poses for frusta.
 
-Pure numpy (plus trimesh for the icosphere), no viser: the panels turn these into scene nodes.
+Pure numpy (the icosphere is the simulator's, `tracker.sim.triangle_mesh`), no viser: the panels turn these into scene nodes.
 """
 
 from __future__ import annotations

@@ -150,15 +150,26 @@ def sequence_edit_row(repeats: int) -> TableRow:
                        "yaml.safe_load of the same file", t["yaml"], "-")
 
 
+def timed_command(cmd: list[str]) -> tuple[float, str]:
+    """Run a command in this process's environment: its wall seconds and its standard output; a command
+    that fails raises with the end of what it wrote on stderr (its own reason)."""
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    wall_s = time.perf_counter() - t0
+    if out.returncode != 0:
+        reason = "\n".join(out.stderr.strip().splitlines()[-5:])
+        raise RuntimeError(f"{' '.join(cmd[1:])} exited {out.returncode}: {reason}")
+    return wall_s, out.stdout
+
+
 def dry_run_row(embree_ms_per_ray: float) -> TableRow:
     """The sol-1100 approach with image visual odometry as a new process (imports included), against
     bare Embree first hits on every primary ray its images took (at the subframe pair's rate)."""
     cmd = [sys.executable, "-m", "sequencer.evaluation.stages_cli", str(shipped(DRY_RUN_SEQUENCE)), "--visodom",
            "--json"]
-    t0 = time.perf_counter()
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True)  # this process's environment
-    wall_ms = 1e3 * (time.perf_counter() - t0)
-    fig = json.loads(out.stdout.strip().splitlines()[-1])
+    wall_s, stdout = timed_command(cmd)
+    wall_ms = 1e3 * wall_s
+    fig = json.loads(stdout.strip().splitlines()[-1])
     if fig["status"] != "SUCCESS":
         raise RuntimeError(f"the benchmark dry-run ended {fig['status']}")
     return TableRow.of(f"sol1100_approach dry-run with image VO, whole process ({fig['vtt_updates']} VTT updates)",
@@ -172,13 +183,11 @@ def campaign_command_s(workers: int, runs: int | None) -> tuple[float, dict[str,
     and its JSON summary, which must hold every run."""
     cmd = [sys.executable, "-m", "web.cli", "campaign", str(shipped(CAMPAIGN)), "--workers", str(workers),
            "--json", "--no-progress", *([] if runs is None else ["--runs", str(runs)])]
-    t0 = time.perf_counter()
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True)  # this process's environment
-    wall_s = time.perf_counter() - t0
-    summary = json.loads(out.stdout)
-    if summary["runs"] != summary["requested_runs"] or summary["failed_runs"] or summary["stopped"]:
+    wall_s, stdout = timed_command(cmd)
+    summary = json.loads(stdout)
+    if summary["runs"] != summary["requested_runs"] or summary["failed_runs"]:
         raise RuntimeError(f"the benchmark campaign ran {summary['runs']} of its {summary['requested_runs']} "
-                           f"runs (failed: {summary['failed_runs']}, stopped: {summary['stopped']})")
+                           f"runs (failed: {summary['failed_runs']})")
     return wall_s, summary
 
 

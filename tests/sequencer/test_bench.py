@@ -87,3 +87,15 @@ def test_the_campaign_row_times_the_vtt_campaign_command_and_checks_it_finished(
     wall_s, summary = bench_table.campaign_command_s(1, 1)
     assert summary["runs"] == 1 and summary["mode"] == "serial" and not summary["failed_runs"]
     assert wall_s > summary["wall_s"] > 0.0  # the process's start and end around the campaign's own time
+
+
+def test_a_benchmark_command_that_fails_raises_with_its_own_reason() -> None:
+    import sys
+
+    from sequencer.evaluation.bench_table import timed_command
+
+    with pytest.raises(RuntimeError, match=r"exited 3: .*no such scene: mars"):
+        timed_command([sys.executable, "-c", "import sys; print('out'); sys.stderr.write('no such scene: mars'); "
+                       "sys.exit(3)"])
+    wall_s, out = timed_command([sys.executable, "-c", "print('ok')"])
+    assert out == "ok\n" and wall_s > 0.0

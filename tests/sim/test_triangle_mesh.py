@@ -1,5 +1,5 @@
 """The simulator's bare-array meshes: its primitives equal trimesh's to the bit (so every scene, rock and
-rover body is the one trimesh's primitives built), and a render never loads trimesh."""
+rover body is the one trimesh's primitives give), and a render never loads trimesh."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """`vtt scene` and `vtt render`: show a simulator scene, render a Navcam or front Hazcam stereo pair into
 PDS3 products.
 
-Registered through `tracker.cli`; heavy imports (Embree, OpenCV) happen only when a command runs.
+Registered by `web/cli.py`; heavy imports (Embree, OpenCV) happen only when a command runs.
 """
 
 from __future__ import annotations

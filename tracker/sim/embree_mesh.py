@@ -4,8 +4,6 @@ the rover's own body, whose PMA head turns without a rebuild.
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 
 from tracker.errors import SceneError
@@ -13,7 +11,13 @@ from tracker.sim.triangle_mesh import TriangleMesh
 
 
 def embree_installed() -> bool:
-    return importlib.util.find_spec("embreex") is not None
+    """embreex imports: installed, with its native Embree library."""
+    try:
+        import embreex.mesh_construction  # noqa: F401
+        import embreex.rtcore_scene  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def require_embree() -> None:
