@@ -20,7 +20,7 @@ import numpy as np
 from ground import m2020_products, msl_products
 from ground.advisor import advise_designation, rays_to_level_frame, sensor_noise_dn
 from ground.advisory import Advisory
-from ground.designate_pair import MatchingPair, matching_pair, pair_spec
+from ground.designate_pair import MatchingPair, matched_as_taken, matching_pair, pair_spec
 from ground.products import DETECTOR_FRAME_PX, NavcamProduct, site_and_drive
 from tracker.camera import CameraModel
 from tracker.errors import CameraModelError, FrameError, ProductError, TrackingError, VttError
@@ -794,6 +794,19 @@ def designate_pixel(left: NavcamProduct, right: NavcamProduct | None, pixel_xy: 
                                 advise=advise)
     return designate_left_only(left, pixel_xy, range_m=range_m, params=params,
                                local_solar_time_h=local_solar_time_h, advise=advise)
+
+
+def advise_pick(d: Designation, left: NavcamProduct, right: NavcamProduct | None, *,
+                params: VttParams | None = None, local_solar_time_h: float | None = None) -> Designation:
+    """A copy of `d` (a `designate_pixel(..., advise=False)` answer) with the advisories
+    `designate_pixel(..., advise=True)` gives. A stereo pick on a pair matched re-posed (a CAHVORE pair)
+    is designated again: its advisories are judged on the re-posed images, whose disparities are not the
+    raw images'. Any other pick is advised as it stands, on the products."""
+    if right is not None and d.method == "stereo" and not matched_as_taken(left, right):
+        return designate_stereo(left, right, d.pixel, params=params, local_solar_time_h=local_solar_time_h)
+    out = dataclasses.replace(d)
+    out.advisories = advise_designation(out, left, right, params=params, local_solar_time_h=local_solar_time_h)
+    return out
 
 
 def _deg(rad: float | None) -> float | None:

@@ -171,12 +171,18 @@ class MatchingPair:
         return float(0.5 * (ax + ay))
 
 
+def matched_as_taken(left: NavcamProduct, right: NavcamProduct) -> bool:
+    """The pair is matched on its own images and models (CAHV/CAHVOR); False: re-posed to a common linear
+    CAHV pair first (either model is CAHVORE)."""
+    return left.camera.E is None and right.camera.E is None
+
+
 def matching_pair(left: NavcamProduct, right: NavcamProduct, left_xy: np.ndarray) -> MatchingPair:
     """The pair to match the pick `left_xy` (2,) on: the products' own for CAHV/CAHVOR models, a common
     linear CAHV pair with resampled images where either model is CAHVORE."""
     lc, rc = left.camera, right.camera
     limg, rimg = np.asarray(left.image, dtype=np.float32), np.asarray(right.image, dtype=np.float32)
-    if lc.E is None and rc.E is None:
+    if matched_as_taken(left, right):
         return MatchingPair(limg, lc, rimg, rc, np.asarray(left_xy, dtype=float), lc, rc)
     try:
         rect_l, rect_r = common_linear_pair(lc, rc)

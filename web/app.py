@@ -121,7 +121,7 @@ def build_app(server: viser.ViserServer, state: AppState, *, left: str | Path | 
     tabs = gui.add_tab_group()
     pick_tab = tabs.add_tab("Pick")
     with tabs.add_tab("Images"):
-        images = populate_images_panel(server, state, on_pick, view_anchor=scene_view.view_anchor)
+        images = populate_images_panel(server, state, on_pick, scene_view.view_anchor)
         _add_product_controls(server, state)
     sequence_tab = tabs.add_tab("Sequence")
     pick = PickPanel(server, state)  # a click from no known tab still designates (and autosaves)

@@ -16,8 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ground.advisor import advise_designation
-from ground.designate import Designation, designate_pixel
+from ground.designate import Designation, advise_pick, designate_pixel
 from ground.products import NavcamProduct, read_product, with_sky_optical_depth
 from ground.scene_products import scene_initial_pair
 from sequencer import dryrun
@@ -164,17 +163,10 @@ def designate_range(left: ImageProduct, right: ImageProduct | None, pixel_xy: tu
 
 def advise(ranged: RangedPick) -> dict[str, Any]:
     """The full designation of `designate` (advisories included) from a `designate_range` result: the
-    answer `vtt designate` gives. A stereo pick is designated again with its advisories (a few
-    milliseconds), as they are judged on the pair its matching ran on: a fish-eye pair's re-posed images,
-    whose disparities are not the raw images'."""
+    answer `vtt designate` gives (`ground.designate.advise_pick`)."""
     assert ranged.left.source is not None
-    if ranged.right is not None and ranged.designation.method == "stereo":
-        d = designate_pixel(ranged.left.source, ranged.right.source, ranged.designation.pixel,
-                            local_solar_time_h=ranged.local_solar_time_h, advise=True)
-        return to_jsonable(d.to_dict())
-    d = dataclasses.replace(ranged.designation)
-    d.advisories = advise_designation(d, ranged.left.source, None if ranged.right is None else ranged.right.source,
-                                      local_solar_time_h=ranged.local_solar_time_h)
+    d = advise_pick(ranged.designation, ranged.left.source, None if ranged.right is None else ranged.right.source,
+                    local_solar_time_h=ranged.local_solar_time_h)
     return to_jsonable(d.to_dict())
 
 

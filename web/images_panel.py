@@ -18,7 +18,6 @@ import viser
 from web import layout
 from web.backend import ImageProduct
 from web.click import Crop, ImagePlacement, pixel_to_world, ray_to_pixel
-from web.geometry import view_pose
 from web.imaging import Stretch, enlarge_nearest, gray_to_rgb, stretch_limits, stretch_to_uint8
 from web.notify import guarded
 from web.state import AppState
@@ -42,7 +41,7 @@ class ImagesPanel:
     state: AppState
     on_pick: PickFn
     #: the 3D view's camera anchor (`SceneView.view_anchor`: rover position, target or None)
-    view_anchor: Callable[[], tuple[np.ndarray, np.ndarray | None]] | None = None
+    view_anchor: Callable[[], tuple[np.ndarray, np.ndarray | None]]
     low: Any = None
     high: Any = None
     zoom: Any = None
@@ -194,12 +193,8 @@ class ImagesPanel:
         if which == "Images":
             aspect = cam.aspect if cam.image_height else 16.0 / 9.0
             v = layout.image_view(aspect, image_aspect_hw=self.board_aspect_hw())
-        elif self.view_anchor is not None:
-            v = layout.scene_view(*self.view_anchor())
         else:
-            with self.state.lock:
-                left = self.state.left
-            v = layout.scene_view(view_pose(left.T_site_rover).translation_m if left is not None else np.zeros(3), None)
+            v = layout.scene_view(*self.view_anchor())
         apply_view(client, v)
 
 
@@ -212,9 +207,8 @@ def apply_view(client: Any, v: layout.ViewPose) -> None:
         cam.look_at = tuple(float(x) for x in v.look_at_m)
 
 
-def populate_images_panel(server: viser.ViserServer, state: AppState, on_pick: PickFn, *,
-                          view_anchor: Callable[[], tuple[np.ndarray, np.ndarray | None]] | None = None,
-                          ) -> ImagesPanel:
+def populate_images_panel(server: viser.ViserServer, state: AppState, on_pick: PickFn,
+                          view_anchor: Callable[[], tuple[np.ndarray, np.ndarray | None]]) -> ImagesPanel:
     """The image planes and, in the current GUI container, the stretch and zoom controls; `view_anchor`
     places the 3D view's camera (`SceneView.view_anchor`)."""
     panel = ImagesPanel(server, state, on_pick, view_anchor)

@@ -27,7 +27,7 @@ def board(server: viser.ViserServer, tmp_path: Path, realworld_data_dir: Path): 
     server.gui.reset()
     state = AppState(Workspace(tmp_path / "ws"))
     picks: list[tuple[float, float]] = []
-    panel = populate_images_panel(server, state, lambda px, client: picks.append(px))
+    panel = populate_images_panel(server, state, lambda px, client: picks.append(px), lambda: (np.zeros(3), None))
     left = backend.read_product_file(realworld_data_dir / f"{NLF}.png", "left")
     with state.lock:
         state.left, state.right = left, None

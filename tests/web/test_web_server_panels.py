@@ -138,7 +138,7 @@ def test_image_planes_follow_stretch_zoom_and_map_clicks(server: viser.ViserServ
     state.left = ImageProduct("L", "left", img, left_cam, Pose.identity(), 0.0, -0.3)
     state.right = ImageProduct("R", "right", img[:, ::-1].copy(), right_cam, Pose.identity(), 0.0, -0.3)
     picks: list[tuple[float, float]] = []
-    panel = populate_images_panel(server, state, lambda px, client: picks.append(px))
+    panel = populate_images_panel(server, state, lambda px, client: picks.append(px), lambda: (np.zeros(3), None))
     panel.refresh_images()
     first = panel.nodes["left"].image.copy()
     assert first.shape == (1024, 1024, 3) and set(panel.nodes) == {"left", "right"}
