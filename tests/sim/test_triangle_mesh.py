@@ -99,7 +99,7 @@ def test_rover_body_is_the_static_parts_and_the_head_in_one_mesh() -> None:
 
 def test_a_render_never_loads_trimesh() -> None:
     """The simulator's meshes are bare arrays: a scene, its renderer and a subframe pair load neither
-    trimesh nor the scipy.spatial it pulls in (0.24 s of every dry-run's and campaign worker's start)."""
+    trimesh nor the scipy.spatial it pulls in (0.14 s of every dry-run's and campaign worker's start)."""
     code = textwrap.dedent("""
         import sys
         from tracker.sim.render import Renderer, look_at_target

@@ -2,8 +2,8 @@
 
 The renderer's Embree scenes need only a mesh's vertices and faces, so the simulator keeps its meshes
 as `TriangleMesh` and builds its unit icosphere, boxes and cylinders here. trimesh, and the
-scipy.spatial it pulls in, then never load in a dry-run, a render or a campaign worker (0.24 s of each
-process's start, `python -X importtime`). `TriangleMesh.to_trimesh` gives a trimesh where a caller wants
+scipy.spatial it pulls in, then never load in a dry-run, a render or a campaign worker (0.14 s of each
+process's start, docs/measurements.md). `TriangleMesh.to_trimesh` gives a trimesh where a caller wants
 its tools (the tests' independent ray queries). The primitives equal trimesh's own to the bit
 (`tests/sim/test_triangle_mesh.py` compares them), so a scene built from them is the scene trimesh's
 primitives give.
